@@ -1,0 +1,3 @@
+from graspsmith.cli.main import main
+
+raise SystemExit(main())

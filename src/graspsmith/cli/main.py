@@ -1,0 +1,44 @@
+"""``graspsmith`` command line: a thin layer from flags to library configs.
+
+Each command group lives in its own module with a ``register(subparsers)`` function; heavy
+imports happen inside the command functions so ``graspsmith --help`` is instant.
+Every :class:`~graspsmith.errors.GraspsmithError` becomes one line on stderr and exit 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from graspsmith import __version__
+from graspsmith.errors import GraspsmithError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from graspsmith.cli import cloth, hands, rigid
+
+    parser = argparse.ArgumentParser(
+        prog="graspsmith",
+        description="Robot grasp synthesis (GraspQP) and cloth grasping, proven in simulation.",
+    )
+    parser.add_argument("--version", action="version", version=f"graspsmith {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    hands.register(sub)
+    rigid.register(sub)
+    cloth.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except GraspsmithError as exc:
+        print(f"graspsmith: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("graspsmith: interrupted; finished work is kept, rerun the same command to resume",
+              file=sys.stderr)
+        return 130

@@ -1,0 +1,1 @@
+"""graspsmith.rigid.evaluate."""
