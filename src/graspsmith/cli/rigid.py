@@ -1,9 +1,113 @@
-"""``graspsmith rigid`` (being written)."""
+"""``graspsmith rigid ...``: grasp synthesis for rigid objects (GraspQP + MALA*)."""
 
 from __future__ import annotations
 
 import argparse
+import json
+import sys
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    return None
+    parser = sub.add_parser("rigid", help="rigid-object grasp synthesis (GraspQP)")
+    rsub = parser.add_subparsers(dest="rigid_command", required=True, metavar="RIGID_COMMAND")
+
+    g = rsub.add_parser(
+        "generate",
+        help="generate grasps of one hand on one object",
+        description="Optimise a batch of grasps with the GraspQP energy and MALA*, and store "
+        "them in OUT (grasps.h5 + meta.json). Rerunning the same command resumes.",
+    )
+    g.add_argument("--hand", required=True, help="hand name (see `graspsmith hands`) or a hand YAML path")
+    g.add_argument("--object", required=True, help="mesh path, ycb:<name> or primitive:<shape>")
+    g.add_argument("--scale", type=float, default=1.0, help="uniform object scale (default 1)")
+    g.add_argument("--grasp-type", default="power", help="power | precision | pinch")
+    g.add_argument("--num-grasps", type=int, default=32, help="grasps to generate (default 32)")
+    g.add_argument("--batch-size", type=int, default=32, help="grasps optimised together (default 32)")
+    g.add_argument("--steps", type=int, default=7000, help="MALA* steps per batch (default 7000)")
+    g.add_argument("--contacts", type=int, default=12, help="contacts per grasp (default 12)")
+    g.add_argument("--seed", type=int, default=0)
+    g.add_argument("--optimizer", default="mala_star", choices=["mala_star", "mala"],
+                   help="mala = no adaptive temperature, no resets (ablation)")
+    g.add_argument("--energy", default="graspqp", help="force-closure variant: graspqp | dexgraspnet | ...")
+    g.add_argument("--dtype", default="float32", choices=["float32", "float64"])
+    g.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
+    g.add_argument("--out", required=True, help="output run directory")
+    g.add_argument("--no-progress", action="store_true", help="no progress bar")
+    g.set_defaults(func=_generate)
+
+
+def _generate(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    import torch
+    from tqdm import tqdm
+
+    from graspsmith.errors import ConfigError
+    from graspsmith.rigid.energy.force_closure_cfg import ForceClosureCfg
+    from graspsmith.rigid.energy.total import GraspEnergyCfg
+    from graspsmith.rigid.optimize.mala_cfg import MalaCfg
+    from graspsmith.rigid.synthesize import synthesize
+    from graspsmith.rigid.synthesize_cfg import SynthesisCfg
+
+    if args.threads is not None:
+        if args.threads < 1:
+            raise ConfigError(f"--threads must be >= 1, got {args.threads}")
+        torch.set_num_threads(args.threads)
+    if args.steps < 0:
+        raise ConfigError(f"--steps must be >= 0, got {args.steps}")
+    mala = MalaCfg(n_steps=args.steps)
+    if args.optimizer == "mala":
+        mala = MalaCfg.plain_mala(n_steps=args.steps)
+    # Keep the reference's reset schedule proportional for short runs.
+    if args.steps < 7000:
+        mala = replace(
+            mala,
+            reset_period=max(1, round(600 * args.steps / 7000)),
+            no_reset_window=round(1200 * args.steps / 7000),
+        )
+    cfg = SynthesisCfg(
+        hand=args.hand,
+        object=args.object,
+        scale=args.scale,
+        grasp_type=args.grasp_type,
+        num_grasps=args.num_grasps,
+        batch_size=min(args.batch_size, max(args.num_grasps, 2)),
+        n_contacts=args.contacts,
+        seed=args.seed,
+        dtype=args.dtype,
+        mala=mala,
+        energy=GraspEnergyCfg(force_closure=ForceClosureCfg(variant=args.energy)),
+    )
+    total = cfg.n_batches * cfg.mala.n_steps
+    bar = tqdm(total=total, desc="MALA*", unit="step", disable=args.no_progress, file=sys.stderr)
+
+    def progress(k, st):
+        bar.update(1)
+        if st.step % 10 == 0 or st.step == cfg.mala.n_steps:
+            bar.set_postfix(batch=k, E=f"{st.energy_mean:.3g}", Emin=f"{st.energy_min:.3g}",
+                            acc=f"{st.acceptance:.2f}", resets=st.resets, refresh=False)
+
+    try:
+        result = synthesize(cfg, out=args.out, progress=progress)
+    finally:
+        bar.close()
+    gs = result.grasps
+    e = gs.energies
+    summary = {
+        "out": str(result.out_dir),
+        "grasps": int(gs.translation.shape[0]),
+        "batches_computed": result.batches_computed,
+        "batches_resumed": result.batches_reused,
+        "seconds": round(result.seconds, 2),
+        "energy_median": {k: float(f"{float(_median(v)):.4g}") for k, v in e.items()},
+    }
+    print(json.dumps(summary, indent=2))
+    return 0
+
+
+def _median(v):
+    import numpy as np
+
+    v = np.asarray(v, dtype=float)
+    v = v[np.isfinite(v)]
+    return np.median(v) if v.size else float("nan")

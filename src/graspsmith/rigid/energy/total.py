@@ -1,0 +1,142 @@
+"""The full GraspQP energy ``E = w_fc E_FC + w_dis E_dis + w_pen E_pen + w_spen E_spen + w_joints E_joints``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import torch
+
+from graspsmith.errors import ConfigError
+from graspsmith.rigid.energy.distance import contact_distance_energy
+from graspsmith.rigid.energy.force_closure import force_closure_energy
+from graspsmith.rigid.energy.force_closure_cfg import ForceClosureCfg
+from graspsmith.rigid.energy.joints import joint_limit_energy
+from graspsmith.rigid.energy.penetration import (
+    hand_in_object_energy,
+    object_in_hand_energy,
+    self_penetration_energy,
+)
+from graspsmith.rigid.pose import HandPose
+
+ENERGY_TERMS = ("fc", "dis", "pen", "spen", "joints")
+
+
+@dataclass(frozen=True)
+class EnergyWeights:
+    """Weights of the energy terms (reference defaults)."""
+
+    fc: float = 1.0
+    dis: float = 100.0
+    pen: float = 100.0
+    spen: float = 10.0
+    joints: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ENERGY_TERMS:
+            v = getattr(self, name)
+            if not (v >= 0.0) or v == float("inf"):
+                raise ConfigError(f"energy weight {name} must be finite and >= 0, got {v}")
+
+
+@dataclass(frozen=True)
+class GraspEnergyCfg:
+    """Configuration of the full grasp energy.
+
+    Attributes:
+        weights: per-term weights.
+        force_closure: the E_FC configuration (QP constants, variant for ablations).
+        n_object_points: object surface samples tested against the hand spheres (E_pen,
+            object-into-hand direction); a subset of ``obj.surface_points``.
+    """
+
+    weights: EnergyWeights = field(default_factory=EnergyWeights)
+    force_closure: ForceClosureCfg = field(default_factory=ForceClosureCfg)
+    n_object_points: int = 1024
+
+    def __post_init__(self) -> None:
+        if self.n_object_points < 1:
+            raise ConfigError(f"n_object_points must be >= 1, got {self.n_object_points}")
+
+
+@dataclass
+class EnergyTerms:
+    """Per-grasp energies of a batch (all (B,) unless stated).
+
+    Attributes:
+        total: weighted sum.
+        fc, qp, dis, pen, spen, joints: unweighted terms (``qp`` is E_QP inside E_FC).
+        contact_points: (B, C, 3) selected contact candidates, object frame [m].
+        contact_normals: (B, C, 3) outward object normals at their closest surface points.
+        contact_distance: (B, C) signed distance of the contacts to the surface [m].
+    """
+
+    total: torch.Tensor
+    fc: torch.Tensor
+    qp: torch.Tensor
+    dis: torch.Tensor
+    pen: torch.Tensor
+    spen: torch.Tensor
+    joints: torch.Tensor
+    contact_points: torch.Tensor
+    contact_normals: torch.Tensor
+    contact_distance: torch.Tensor
+
+    def as_numpy(self) -> dict:
+        """Term name -> (B,) float64 numpy array (detached)."""
+        return {
+            k: getattr(self, k).detach().double().cpu().numpy()
+            for k in ("total", "fc", "qp", "dis", "pen", "spen", "joints")
+        }
+
+
+class GraspEnergy:
+    """Evaluates the full energy of a batch of grasps of one hand on one object.
+
+    Args:
+        hand: a :class:`graspsmith.hands.HandModel`.
+        obj: a :class:`graspsmith.objects.ObjectModel` (same device/dtype as the hand).
+        cfg: the energy configuration.
+    """
+
+    def __init__(self, hand, obj, cfg: GraspEnergyCfg | None = None) -> None:
+        self.hand = hand
+        self.obj = obj
+        self.cfg = cfg or GraspEnergyCfg()
+        pts = obj.surface_points
+        n = min(self.cfg.n_object_points, pts.shape[0])
+        # Deterministic, evenly spread subset (the samples are already roughly uniform).
+        idx = torch.linspace(0, pts.shape[0] - 1, n).round().long()
+        self.object_points = pts[idx]
+        self.center = obj.center
+
+    def __call__(self, pose: HandPose, contact_idx: torch.Tensor) -> EnergyTerms:
+        """Energies of ``pose`` with contacts at candidate indices ``contact_idx`` (B, C)."""
+        hand, w = self.hand, self.cfg.weights
+        fk = hand.forward_kinematics(pose.translation, pose.rotation, pose.q)
+        cand_p, cand_n = hand.contact_candidates(fk)  # (B, M, 3)
+        gather = contact_idx.unsqueeze(-1).expand(-1, -1, 3)
+        cp = cand_p.gather(1, gather)
+        cn_hand = cand_n.gather(1, gather)
+
+        sd = self.obj.signed_distance(cp)
+        e_dis = contact_distance_energy(sd.distance, sd.normal, cn_hand)
+        fc = force_closure_energy(cp, sd.normal, self.center, self.cfg.force_closure)
+
+        centers, radii = hand.collision_spheres(fk)
+        e_pen = object_in_hand_energy(self.object_points, centers, radii)
+        surf = hand.surface_points(fk)
+        e_pen = e_pen + hand_in_object_energy(self.obj.signed_distance_grid(surf))
+        e_spen = self_penetration_energy(centers, radii, hand.self_collision_pairs)
+        e_joints = joint_limit_energy(pose.q, hand.lower, hand.upper)
+
+        total = (
+            w.fc * fc.energy + w.dis * e_dis + w.pen * e_pen + w.spen * e_spen + w.joints * e_joints
+        )
+        return EnergyTerms(
+            total=total, fc=fc.energy, qp=fc.e_qp, dis=e_dis, pen=e_pen, spen=e_spen,
+            joints=e_joints, contact_points=cp, contact_normals=sd.normal,
+            contact_distance=sd.distance,
+        )
+
+
+__all__ = ["ENERGY_TERMS", "EnergyTerms", "EnergyWeights", "GraspEnergy", "GraspEnergyCfg"]

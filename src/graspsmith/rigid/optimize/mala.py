@@ -1,0 +1,214 @@
+"""The MALA* sampler of GraspQP, batched over the grasps of one object.
+
+Each step (for every sample i of the batch):
+
+1. step size ``s_i = s0 * decay ** (k_i // stepsize_period)``, RMSProp normalisation by a
+   running mean of the batch's squared gradients;
+2. proposal ``x' = x - s_i * g_i / (sqrt(v) + 1e-6)`` (frozen joints keep their value),
+   each contact index resampled with probability ``switch_probability``;
+3. every ``reset_period`` steps (not in the last ``no_reset_window``), samples in the worst
+   tail of the batch's energy distribution (z-score > ``reset_z`` or above a percentile)
+   are replaced by fresh initial grasps and always accepted;
+4. Metropolis acceptance ``u < exp((E - E') / T_i)`` with
+   ``T_i = T0 * decay ** (k_i // annealing_period) * (1 + Phi(z_i))`` (MALA*), or without
+   the ``(1 + Phi)`` factor (plain MALA).
+
+A sample whose proposal has a non-finite energy or gradient is rejected; a sample whose
+current state is non-finite is re-initialised. One bad sample never touches the others.
+All randomness comes from one ``torch.Generator``, so a run is deterministic given its seed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import torch
+
+from graspsmith.rigid.energy.total import EnergyTerms
+from graspsmith.rigid.optimize.mala_cfg import MalaCfg
+from graspsmith.rigid.pose import HandPose
+
+EnergyFn = Callable[[HandPose, torch.Tensor], EnergyTerms]
+InitFn = Callable[[int, torch.Generator], tuple[HandPose, torch.Tensor]]
+
+
+@dataclass
+class StepStats:
+    """What one step did (for progress bars and logs)."""
+
+    step: int
+    energy_mean: float
+    energy_min: float
+    acceptance: float
+    resets: int
+    temperature: float
+    step_size: float
+
+
+class MalaStar:
+    """Batched MALA* over hand poses and contact indices.
+
+    Args:
+        energy_fn: ``(pose, contact_idx) -> EnergyTerms`` (differentiable in ``pose``).
+        init_fn: ``(n, generator) -> (pose, contact_idx)`` fresh initial grasps.
+        allowed_candidates: (M',) long indices a contact may be resampled to.
+        frozen_dims: (9 + D,) bool, entries of the flat pose that never move.
+        batch_size: B, grasps per object.
+        cfg: sampler settings.
+        generator: the random generator (seed it for determinism).
+    """
+
+    def __init__(
+        self,
+        energy_fn: EnergyFn,
+        init_fn: InitFn,
+        allowed_candidates: torch.Tensor,
+        frozen_dims: torch.Tensor,
+        batch_size: int,
+        cfg: MalaCfg,
+        generator: torch.Generator,
+    ) -> None:
+        self.energy_fn, self.init_fn, self.cfg, self.gen = energy_fn, init_fn, cfg, generator
+        self.allowed = allowed_candidates
+        self.frozen = frozen_dims
+        self.B = batch_size
+        pose, idx = init_fn(batch_size, generator)
+        self.x = pose.flat().detach()
+        self.idx = idx
+        self.kw = {"dtype": self.x.dtype, "device": self.x.device}
+        self.k = torch.zeros(batch_size, dtype=torch.long, device=self.x.device)
+        self.v = torch.zeros_like(self.x)
+        self.step_count = 0
+        self.energy, self.grad, self.terms = self._evaluate(self.x, self.idx)
+
+    # -- evaluation ---------------------------------------------------------------------
+    def _evaluate(self, x: torch.Tensor, idx: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, EnergyTerms]:
+        x = x.detach().requires_grad_(True)
+        with torch.enable_grad():
+            terms = self.energy_fn(HandPose.from_flat(x), idx)
+            e = terms.total
+            finite = torch.isfinite(e)
+            # Only finite samples enter the backward pass: NaN never spreads.
+            torch.where(finite, e, torch.zeros_like(e)).sum().backward()
+        g = x.grad.detach()
+        g = torch.where(self.frozen, torch.zeros_like(g), g)
+        bad = ~finite | ~torch.isfinite(g).all(-1)
+        g = torch.where(bad.unsqueeze(-1), torch.zeros_like(g), g)
+        e = torch.where(bad, torch.full_like(e, float("inf")), e.detach())
+        return e, g, _detach_terms(terms)
+
+    # -- one step -----------------------------------------------------------------------
+    def step(self) -> StepStats:
+        cfg, B = self.cfg, self.B
+        s = cfg.step_size * cfg.step_decay ** torch.div(self.k, cfg.stepsize_period, rounding_mode="floor").to(self.kw["dtype"])
+        g = self.grad
+        if cfg.grad_clip is not None:
+            g = g.clamp(-cfg.grad_clip, cfg.grad_clip)
+        finite_rows = torch.isfinite(self.energy)
+        g2 = (g[finite_rows] ** 2).mean(0) if finite_rows.any() else torch.zeros_like(g[0])
+        self.v = cfg.rmsprop_mu * g2.unsqueeze(0) + (1 - cfg.rmsprop_mu) * self.v
+        x_new = self.x - s.unsqueeze(-1) * g / (self.v.sqrt() + 1e-6)
+        x_new = torch.where(self.frozen, self.x, x_new)
+
+        idx_new = self.idx.clone()
+        switch = torch.rand(idx_new.shape, generator=self.gen, **self.kw) < cfg.switch_probability
+        n_switch = int(switch.sum())
+        if n_switch:
+            pick = torch.randint(0, len(self.allowed), (n_switch,), generator=self.gen, device=idx_new.device)
+            idx_new[switch] = self.allowed[pick]
+
+        z = self._z_scores(self.energy)
+        reset = ~torch.isfinite(self.energy)
+        in_window = self.step_count < cfg.n_steps - cfg.no_reset_window
+        if cfg.reset and in_window and self.step_count > 0 and self.step_count % cfg.reset_period == 0:
+            if cfg.reset_percentile is not None:
+                fin = self.energy[torch.isfinite(self.energy)]
+                thr = torch.quantile(fin, cfg.reset_percentile / 100.0) if fin.numel() else torch.tensor(float("inf"))
+                reset = reset | (self.energy > thr)
+            else:
+                reset = reset | (z > cfg.reset_z)
+        n_reset = int(reset.sum())
+        if n_reset:
+            pose_r, idx_r = self.init_fn(n_reset, self.gen)
+            x_new[reset] = pose_r.flat().detach().to(**self.kw)
+            idx_new[reset] = idx_r
+            self.k[reset] = 0
+            self.v[reset] = 0
+
+        e_new, g_new, terms_new = self._evaluate(x_new, idx_new)
+
+        temp = cfg.start_temperature * cfg.temperature_decay ** torch.div(self.k, cfg.annealing_period, rounding_mode="floor").to(self.kw["dtype"])
+        if cfg.adaptive_temperature:
+            temp = temp * (1 + torch.distributions.Normal(0.0, 1.0).cdf(z.clamp(-10, 10)))
+        u = torch.rand(B, generator=self.gen, **self.kw)
+        with torch.no_grad():
+            ratio = torch.exp(((self.energy - e_new) / temp).clamp(max=0.0))
+            ratio = torch.where(torch.isfinite(self.energy), ratio, torch.ones_like(ratio))
+        accept = (u < ratio) | reset
+        accept = accept & torch.isfinite(e_new)
+
+        a = accept.unsqueeze(-1)
+        self.x = torch.where(a, x_new.detach(), self.x)
+        self.idx = torch.where(a, idx_new, self.idx)
+        self.grad = torch.where(a, g_new, self.grad)
+        self.energy = torch.where(accept, e_new, self.energy)
+        self.terms = _merge_terms(self.terms, terms_new, accept)
+        self.k += 1
+        self.step_count += 1
+        fin = self.energy[torch.isfinite(self.energy)]
+        return StepStats(
+            step=self.step_count,
+            energy_mean=float(fin.mean()) if fin.numel() else float("nan"),
+            energy_min=float(fin.min()) if fin.numel() else float("nan"),
+            acceptance=float(accept.to(self.kw["dtype"]).mean()),
+            resets=n_reset,
+            temperature=float(temp.mean()),
+            step_size=float(s.mean()),
+        )
+
+    @staticmethod
+    def _z_scores(e: torch.Tensor) -> torch.Tensor:
+        fin = torch.isfinite(e)
+        if fin.sum() < 2:
+            return torch.zeros_like(e)
+        mu = e[fin].mean()
+        sd = e[fin].std().clamp_min(1e-12)
+        return torch.where(fin, (e - mu) / sd, torch.full_like(e, float("inf")))
+
+    @property
+    def pose(self) -> HandPose:
+        return HandPose.from_flat(self.x)
+
+    # -- checkpointing ------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        """Everything needed to continue the run bit-for-bit (with the same config)."""
+        return {
+            "x": self.x, "idx": self.idx, "k": self.k, "v": self.v,
+            "step_count": self.step_count, "generator": self.gen.get_state(),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.x = state["x"].to(**self.kw)
+        self.idx = state["idx"].to(self.idx.device)
+        self.k = state["k"].to(self.k.device)
+        self.v = state["v"].to(**self.kw)
+        self.step_count = int(state["step_count"])
+        self.gen.set_state(state["generator"])
+        self.energy, self.grad, self.terms = self._evaluate(self.x, self.idx)
+
+
+def _detach_terms(t: EnergyTerms) -> EnergyTerms:
+    return EnergyTerms(**{k: v.detach() for k, v in vars(t).items()})
+
+
+def _merge_terms(old: EnergyTerms, new: EnergyTerms, accept: torch.Tensor) -> EnergyTerms:
+    out = {}
+    for k, v_old in vars(old).items():
+        v_new = getattr(new, k)
+        m = accept.view(-1, *([1] * (v_old.ndim - 1)))
+        out[k] = torch.where(m, v_new, v_old)
+    return EnergyTerms(**out)
+
+
+__all__ = ["MalaStar", "StepStats"]

@@ -1,0 +1,80 @@
+"""Configuration of the MALA* sampler (reference defaults)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from graspsmith.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class MalaCfg:
+    """MALA*: RMSProp-normalised Langevin-style steps, contact resampling, Metropolis
+    acceptance with adaptive temperature, and dynamic resets of the worst tail.
+
+    Attributes:
+        n_steps: optimisation steps.
+        step_size: initial step size (RMSProp-normalised units).
+        step_decay: multiplicative step decay every ``stepsize_period`` steps.
+        stepsize_period: steps per step-size decay.
+        rmsprop_mu: weight of the newest squared gradient in the RMSProp average.
+        switch_probability: probability to resample each contact index per step.
+        start_temperature: T at step 0.
+        temperature_decay: T = start_temperature * temperature_decay ** (k // annealing_period).
+        annealing_period: steps per temperature decay.
+        adaptive_temperature: MALA*: T_i = T * (1 + Phi_E(E_i)); False gives plain MALA.
+        reset: MALA*: re-initialise the worst tail every ``reset_period`` steps.
+        reset_period: steps between reset checks.
+        reset_z: reset samples whose energy z-score exceeds this (used when
+            ``reset_percentile`` is None).
+        reset_percentile: if set, reset samples above this energy percentile (0-100).
+        no_reset_window: no resets in the last this many steps.
+        grad_clip: clip each gradient entry to ±grad_clip (None: no clipping).
+    """
+
+    n_steps: int = 7000
+    step_size: float = 0.005
+    step_decay: float = 0.95
+    stepsize_period: int = 50
+    rmsprop_mu: float = 0.98
+    switch_probability: float = 0.4
+    start_temperature: float = 18.0
+    temperature_decay: float = 0.95
+    annealing_period: int = 30
+    adaptive_temperature: bool = True
+    reset: bool = True
+    reset_period: int = 600
+    reset_z: float = 1.0
+    reset_percentile: float | None = None
+    no_reset_window: int = 1200
+    grad_clip: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.n_steps < 0:
+            raise ConfigError(f"n_steps must be >= 0, got {self.n_steps}")
+        for name in ("step_size", "start_temperature"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"{name} must be > 0, got {getattr(self, name)}")
+        for name in ("step_decay", "temperature_decay", "rmsprop_mu"):
+            v = getattr(self, name)
+            if not 0 < v <= 1:
+                raise ConfigError(f"{name} must be in (0, 1], got {v}")
+        if not 0 <= self.switch_probability <= 1:
+            raise ConfigError(f"switch_probability must be in [0, 1], got {self.switch_probability}")
+        for name in ("stepsize_period", "annealing_period", "reset_period"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.no_reset_window < 0:
+            raise ConfigError(f"no_reset_window must be >= 0, got {self.no_reset_window}")
+        if self.reset_percentile is not None and not 0 < self.reset_percentile < 100:
+            raise ConfigError(f"reset_percentile must be in (0, 100), got {self.reset_percentile}")
+        if self.grad_clip is not None and not self.grad_clip > 0:
+            raise ConfigError(f"grad_clip must be > 0 or None, got {self.grad_clip}")
+
+    @staticmethod
+    def plain_mala(**overrides) -> MalaCfg:
+        """Plain MALA for ablations: no adaptive temperature, no resets."""
+        return replace(MalaCfg(**overrides), adaptive_temperature=False, reset=False)
+
+
+__all__ = ["MalaCfg"]

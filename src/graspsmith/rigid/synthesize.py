@@ -1,0 +1,202 @@
+"""Config -> grasp set: load hand and object, run MALA* batch by batch, store the result.
+
+Run directory layout (all writes atomic; a killed run resumes where it stopped)::
+
+    OUT/run.json                 fingerprint of the configuration (guards resume)
+    OUT/checkpoints/batch_K.pt   optimiser state of the batch in progress
+    OUT/shards/batch_K.h5        finished batches (graspsmith.grasps format)
+    OUT/grasps.h5, OUT/meta.json the merged result (written last)
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from graspsmith import __version__
+from graspsmith.data.atomic import atomic_path, prepare_run_dir
+from graspsmith.data.grasp_format import (
+    GraspSet,
+    concat_grasp_sets,
+    read_grasp_set,
+    write_grasp_set,
+)
+from graspsmith.geometry.rotations import matrix_to_quat
+from graspsmith.rigid.energy.total import GraspEnergy
+from graspsmith.rigid.optimize.init import GraspInitializer
+from graspsmith.rigid.optimize.mala import MalaStar, StepStats
+from graspsmith.rigid.synthesize_cfg import SynthesisCfg
+from graspsmith.tensor_cfg import TensorCfg
+
+log = logging.getLogger(__name__)
+
+ProgressFn = Callable[[int, StepStats], None]
+
+
+@dataclass
+class SynthesisResult:
+    """Outcome of :func:`synthesize`.
+
+    Attributes:
+        grasps: all generated grasps (N = cfg.num_grasps).
+        out_dir: the run directory, or None for an in-memory run.
+        batches_computed: batches optimised by this call.
+        batches_reused: finished batches found on disk (resume).
+        seconds: wall time of this call [s].
+    """
+
+    grasps: GraspSet
+    out_dir: Path | None
+    batches_computed: int
+    batches_reused: int
+    seconds: float
+
+
+class GraspSynthesizer:
+    """Holds the loaded hand, object and energy for one configuration."""
+
+    def __init__(self, cfg: SynthesisCfg) -> None:
+        from graspsmith.hands import load_hand
+        from graspsmith.objects import load_object
+
+        self.cfg = cfg
+        self.tcfg = TensorCfg(dtype=torch.float64 if cfg.dtype == "float64" else torch.float32)
+        self.hand = load_hand(cfg.hand, tensor_cfg=self.tcfg)
+        self.obj = load_object(cfg.object, scale=cfg.scale, tensor_cfg=self.tcfg)
+        self.energy = GraspEnergy(self.hand, self.obj, cfg.energy)
+        self.init = GraspInitializer(self.hand, self.obj, cfg.grasp_type, cfg.n_contacts, cfg.init)
+        frozen_q = self.hand.frozen_joint_mask(cfg.grasp_type)
+        self.frozen_dims = torch.cat([torch.zeros(9, dtype=torch.bool, device=frozen_q.device), frozen_q])
+
+    def batch_sizes(self) -> list[int]:
+        cfg = self.cfg
+        sizes = [cfg.batch_size] * (cfg.num_grasps // cfg.batch_size)
+        rest = cfg.num_grasps - sum(sizes)
+        if rest:
+            sizes.append(max(rest, 2))
+        return sizes
+
+    def sampler(self, k: int, batch_size: int) -> MalaStar:
+        gen = torch.Generator(device=self.tcfg.device).manual_seed(self.cfg.seed + k)
+        return MalaStar(
+            energy_fn=self.energy,
+            init_fn=self.init.sample,
+            allowed_candidates=self.init.allowed,
+            frozen_dims=self.frozen_dims,
+            batch_size=batch_size,
+            cfg=self.cfg.mala,
+            generator=gen,
+        )
+
+    def run_batch(
+        self, k: int, batch_size: int, checkpoint: Path | None = None, progress: ProgressFn | None = None
+    ) -> GraspSet:
+        """Optimise batch ``k`` (resuming from ``checkpoint`` if it exists)."""
+        cfg = self.cfg
+        sampler = self.sampler(k, batch_size)
+        if checkpoint is not None and checkpoint.exists():
+            sampler.load_state_dict(torch.load(checkpoint, weights_only=False))
+            log.info("batch %d resumed at step %d", k, sampler.step_count)
+        while sampler.step_count < cfg.mala.n_steps:
+            stats = sampler.step()
+            if progress is not None:
+                progress(k, stats)
+            if checkpoint is not None and cfg.checkpoint_every and stats.step % cfg.checkpoint_every == 0:
+                with atomic_path(checkpoint) as tmp:
+                    torch.save(sampler.state_dict(), tmp)
+        return self.to_grasp_set(sampler, first_id=k * cfg.batch_size, seed=cfg.seed + k)
+
+    def to_grasp_set(self, sampler: MalaStar, first_id: int, seed: int) -> GraspSet:
+        hand, obj, cfg = self.hand, self.obj, self.cfg
+        pose = sampler.pose
+        terms = sampler.terms
+        q = pose.q.detach()
+        src = dict(hand.source)
+        return GraspSet(
+            hand_name=hand.name,
+            hand_model_file=str(hand.model_path),
+            hand_source=src,
+            object_id=obj.object_id,
+            object_scale=float(obj.scale),
+            object_source=obj.source_path,
+            grasp_type=cfg.grasp_type,
+            joint_names=tuple(hand.joint_names),
+            translation=_np(pose.translation),
+            quaternion_wxyz=_np(matrix_to_quat(pose.rotation)),
+            joint_values=_np(q),
+            mujoco_joint_names=tuple(hand.mujoco_joint_names),
+            mujoco_qpos=np.asarray(hand.to_mujoco_qpos(q), dtype=np.float64),
+            contact_points=_np(terms.contact_points),
+            contact_normals=_np(terms.contact_normals),
+            contact_indices=sampler.idx.detach().cpu().numpy().astype(np.int64),
+            energies=terms.as_numpy(),
+            seed=int(seed),
+            grasp_ids=np.arange(first_id, first_id + pose.batch_size, dtype=np.int64),
+        )
+
+    def meta(self) -> dict:
+        return {
+            "graspsmith_version": __version__,
+            "config": self.cfg.to_dict(),
+            "hand": {"name": self.hand.name, "source": dict(self.hand.source), "n_dof": self.hand.n_dof},
+            "object": {"id": self.obj.object_id, "scale": float(self.obj.scale), "source": self.obj.source_path},
+            "torch_version": torch.__version__,
+        }
+
+
+def _np(t: torch.Tensor) -> np.ndarray:
+    return t.detach().double().cpu().numpy()
+
+
+def synthesize(
+    cfg: SynthesisCfg, out: str | Path | None = None, progress: ProgressFn | None = None
+) -> SynthesisResult:
+    """Generate ``cfg.num_grasps`` grasps; with ``out``, store them resumably.
+
+    Args:
+        cfg: the run configuration.
+        out: run directory (created; an existing run of the same configuration resumes,
+            a different one raises :class:`~graspsmith.errors.ResumeConflictError`).
+        progress: called as ``progress(batch_index, StepStats)`` after every step.
+    Returns:
+        A :class:`SynthesisResult` with exactly ``cfg.num_grasps`` grasps.
+    """
+    t0 = time.perf_counter()
+    syn = GraspSynthesizer(cfg)
+    run_dir: Path | None = None
+    if out is not None:
+        run_dir, _ = prepare_run_dir(out, cfg.to_dict(), "rigid.generate")
+    sets: list[GraspSet] = []
+    computed = reused = 0
+    for k, bsize in enumerate(syn.batch_sizes()):
+        shard = ckpt = None
+        if run_dir is not None:
+            shard = run_dir / "shards" / f"batch_{k:04d}.h5"
+            ckpt = run_dir / "checkpoints" / f"batch_{k:04d}.pt"
+            if shard.exists():
+                sets.append(read_grasp_set(shard))
+                reused += 1
+                continue
+        gs = syn.run_batch(k, bsize, checkpoint=ckpt, progress=progress)
+        computed += 1
+        if shard is not None:
+            write_grasp_set(shard, gs, syn.meta())
+            with contextlib.suppress(FileNotFoundError):
+                ckpt.unlink()
+        sets.append(gs)
+    merged = concat_grasp_sets(sets) if len(sets) > 1 else sets[0]
+    if merged.translation.shape[0] > cfg.num_grasps:
+        merged = merged.take(np.arange(cfg.num_grasps))
+    if run_dir is not None:
+        write_grasp_set(run_dir / "grasps.h5", merged, syn.meta())
+    return SynthesisResult(merged, run_dir, computed, reused, time.perf_counter() - t0)
+
+
+__all__ = ["GraspSynthesizer", "SynthesisResult", "synthesize"]

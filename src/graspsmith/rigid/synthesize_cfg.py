@@ -1,0 +1,73 @@
+"""Configuration of one grasp-synthesis run (hand × object × grasp type)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+from graspsmith.errors import ConfigError
+from graspsmith.rigid.energy.total import GraspEnergyCfg
+from graspsmith.rigid.optimize.init_cfg import InitCfg
+from graspsmith.rigid.optimize.mala_cfg import MalaCfg
+
+GRASP_TYPES = ("power", "precision", "pinch")
+
+
+@dataclass(frozen=True)
+class SynthesisCfg:
+    """Everything that determines a run's results.
+
+    Attributes:
+        hand: registered hand name or path to a hand metadata YAML.
+        object: object spec (mesh path, ``ycb:<name>``, ``primitive:<shape>``).
+        scale: uniform object scale factor.
+        grasp_type: ``power`` | ``precision`` | ``pinch``.
+        num_grasps: grasps to generate (N).
+        batch_size: grasps optimised together (MALA* statistics are per batch); N is
+            split into ceil(N / batch_size) batches, each a resumable shard.
+        n_contacts: contacts per grasp (C).
+        seed: master seed; batch k uses seed + k.
+        dtype: ``float32`` or ``float64``.
+        checkpoint_every: steps between optimiser checkpoints (0: none).
+    """
+
+    hand: str = "allegro"
+    object: str = "ycb:006_mustard_bottle"
+    scale: float = 1.0
+    grasp_type: str = "power"
+    num_grasps: int = 32
+    batch_size: int = 32
+    n_contacts: int = 12
+    seed: int = 0
+    dtype: str = "float32"
+    checkpoint_every: int = 500
+    mala: MalaCfg = field(default_factory=MalaCfg)
+    energy: GraspEnergyCfg = field(default_factory=GraspEnergyCfg)
+    init: InitCfg = field(default_factory=InitCfg)
+
+    def __post_init__(self) -> None:
+        if self.grasp_type not in GRASP_TYPES:
+            raise ConfigError(f"grasp_type must be one of {GRASP_TYPES}, got {self.grasp_type!r}")
+        if self.num_grasps < 1:
+            raise ConfigError(f"num_grasps must be >= 1, got {self.num_grasps}")
+        if self.batch_size < 2:
+            raise ConfigError(f"batch_size must be >= 2 (MALA* needs batch statistics), got {self.batch_size}")
+        if self.n_contacts < 1:
+            raise ConfigError(f"n_contacts must be >= 1, got {self.n_contacts}")
+        if not (self.scale > 0) or self.scale == float("inf"):
+            raise ConfigError(f"scale must be a finite number > 0, got {self.scale}")
+        if self.seed < 0:
+            raise ConfigError(f"seed must be >= 0, got {self.seed}")
+        if self.dtype not in ("float32", "float64"):
+            raise ConfigError(f"dtype must be float32 or float64, got {self.dtype!r}")
+        if self.checkpoint_every < 0:
+            raise ConfigError(f"checkpoint_every must be >= 0, got {self.checkpoint_every}")
+
+    @property
+    def n_batches(self) -> int:
+        return -(-self.num_grasps // self.batch_size)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+__all__ = ["GRASP_TYPES", "SynthesisCfg"]
