@@ -16,6 +16,7 @@ from graspsmith.rigid.energy.penetration import (
     object_in_hand_energy,
     self_penetration_energy,
 )
+from graspsmith.rigid.energy.terms import EnergyTerms
 from graspsmith.rigid.pose import HandPose
 
 ENERGY_TERMS = ("fc", "dis", "pen", "spen", "joints")
@@ -56,37 +57,6 @@ class GraspEnergyCfg:
     def __post_init__(self) -> None:
         if self.n_object_points < 1:
             raise ConfigError(f"n_object_points must be >= 1, got {self.n_object_points}")
-
-
-@dataclass
-class EnergyTerms:
-    """Per-grasp energies of a batch (all (B,) unless stated).
-
-    Attributes:
-        total: weighted sum.
-        fc, qp, dis, pen, spen, joints: unweighted terms (``qp`` is E_QP inside E_FC).
-        contact_points: (B, C, 3) selected contact candidates, object frame [m].
-        contact_normals: (B, C, 3) outward object normals at their closest surface points.
-        contact_distance: (B, C) signed distance of the contacts to the surface [m].
-    """
-
-    total: torch.Tensor
-    fc: torch.Tensor
-    qp: torch.Tensor
-    dis: torch.Tensor
-    pen: torch.Tensor
-    spen: torch.Tensor
-    joints: torch.Tensor
-    contact_points: torch.Tensor
-    contact_normals: torch.Tensor
-    contact_distance: torch.Tensor
-
-    def as_numpy(self) -> dict:
-        """Term name -> (B,) float64 numpy array (detached)."""
-        return {
-            k: getattr(self, k).detach().double().cpu().numpy()
-            for k in ("total", "fc", "qp", "dis", "pen", "spen", "joints")
-        }
 
 
 class GraspEnergy:

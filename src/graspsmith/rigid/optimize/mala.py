@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import torch
 
-from graspsmith.rigid.energy.total import EnergyTerms
+from graspsmith.rigid.energy.terms import EnergyTerms
 from graspsmith.rigid.optimize.mala_cfg import MalaCfg
 from graspsmith.rigid.pose import HandPose
 
