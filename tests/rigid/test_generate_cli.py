@@ -1,0 +1,74 @@
+"""`graspsmith rigid generate` end to end on a real hand and object (short runs)."""
+
+from __future__ import annotations
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+
+from graspsmith.cli.main import main
+
+FAST = ["--steps", "30", "--num-grasps", "4", "--batch-size", "4", "--no-progress", "--threads", "2"]
+
+
+def _run(tmp_path, *extra, out="run"):
+    return main(["rigid", "generate", "--hand", "allegro", "--object", "primitive:sphere",
+                 "--out", str(tmp_path / out), *FAST, *extra])
+
+
+def test_generate_writes_readable_grasps_and_resumes(tmp_path, capsys):
+    assert _run(tmp_path) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["grasps"] == 4 and summary["batches_computed"] == 1
+    out = tmp_path / "run"
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["config"]["hand"] == "allegro"
+    with h5py.File(out / "grasps.h5", "r") as f:  # readable without graspsmith
+        assert f["translation"].shape == (4, 3)
+        q = f["quaternion_wxyz"][()]
+        np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-6)
+        assert f["joint_values"].shape[0] == 4
+        assert f["contact_points"].shape == (4, 12, 3)
+        assert np.isfinite(f["energies/total"][()]).all()
+    before = (out / "grasps.h5").read_bytes()
+    # Same command again: nothing is recomputed, nothing is overwritten with other results.
+    assert _run(tmp_path) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["batches_computed"] == 0 and summary["batches_resumed"] == 1
+    with h5py.File(out / "grasps.h5", "r") as f:
+        assert f["translation"].shape == (4, 3)
+    assert before[:8] == (out / "grasps.h5").read_bytes()[:8]
+
+
+def test_rerun_with_other_config_is_refused(tmp_path, capsys):
+    assert _run(tmp_path) == 0
+    capsys.readouterr()
+    assert _run(tmp_path, "--seed", "7") == 2
+    err = capsys.readouterr().err
+    assert "different" in err and "configuration" in err
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--hand", "no_such_hand"], "no_such_hand"),
+        (["--object", "/nonexistent/mesh.obj"], "mesh.obj"),
+        (["--grasp-type", "punch"], "punch"),
+        (["--num-grasps", "-3"], "-3"),
+        (["--steps", "-1"], "-1"),
+    ],
+)
+def test_bad_input_fails_with_one_clear_line_and_leaves_nothing(tmp_path, capsys, args, needle):
+    base = {"--hand": "allegro", "--object": "primitive:sphere"}
+    for k, v in zip(args[::2], args[1::2]):
+        base[k] = v
+    argv = ["rigid", "generate", "--out", str(tmp_path / "bad"), *FAST]
+    for k, v in base.items():
+        argv += [k, v]
+    code = main(argv)
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert len(err.splitlines()) == 1 and needle in err
+    assert not (tmp_path / "bad" / "grasps.h5").exists()
