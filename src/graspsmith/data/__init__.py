@@ -1,1 +1,41 @@
-"""graspsmith.data."""
+"""graspsmith.data: on-disk formats and the atomic run-directory store."""
+
+from __future__ import annotations
+
+from graspsmith.data.atomic import (
+    atomic_path,
+    atomic_write_bytes,
+    atomic_write_json,
+    config_fingerprint,
+    prepare_run_dir,
+    remove_stale_temps,
+)
+from graspsmith.data.grasp_format import (
+    FORMAT_NAME,
+    FORMAT_VERSION,
+    GRASP_TYPES,
+    GraspSet,
+    concat_grasp_sets,
+    meta_path_for,
+    read_grasp_set,
+    read_meta,
+    write_grasp_set,
+)
+
+__all__ = [
+    "FORMAT_NAME",
+    "FORMAT_VERSION",
+    "GRASP_TYPES",
+    "GraspSet",
+    "atomic_path",
+    "atomic_write_bytes",
+    "atomic_write_json",
+    "concat_grasp_sets",
+    "config_fingerprint",
+    "meta_path_for",
+    "prepare_run_dir",
+    "read_grasp_set",
+    "read_meta",
+    "remove_stale_temps",
+    "write_grasp_set",
+]

@@ -12,7 +12,7 @@ import contextlib
 import hashlib
 import json
 import os
-import tempfile
+import secrets
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -20,6 +20,33 @@ from typing import Any
 from graspsmith.errors import ResumeConflictError, StoreError
 
 TMP_PREFIX = ".tmp-"
+
+
+def _create_temp(target: Path) -> Path:
+    """Create an empty, new temp file next to ``target`` with the umask's permissions.
+
+    (``tempfile.mkstemp`` would create it 0600, so every result file would become
+    unreadable to the group/others after the rename.)
+    """
+    for _ in range(100):
+        tmp = target.parent / f"{TMP_PREFIX}{target.name}.{secrets.token_hex(6)}"
+        try:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        except FileExistsError:
+            continue
+        os.close(fd)
+        return tmp
+    raise StoreError(f"could not create a temporary file next to {target}")
+
+
+def _fsync_dir(directory: Path) -> None:
+    """Make a rename in ``directory`` durable (best effort; not possible on every OS)."""
+    with contextlib.suppress(OSError):
+        fd = os.open(directory, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
 
 
 @contextlib.contextmanager
@@ -33,14 +60,13 @@ def atomic_path(target: str | os.PathLike) -> Iterator[Path]:
     """
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=TMP_PREFIX + target.name + ".", dir=target.parent)
-    os.close(fd)
-    tmp_path = Path(tmp)
+    tmp_path = _create_temp(target)
     try:
         yield tmp_path
         with open(tmp_path, "rb") as fh:
             os.fsync(fh.fileno())
         os.replace(tmp_path, target)
+        _fsync_dir(target.parent)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             tmp_path.unlink()
@@ -101,6 +127,8 @@ def prepare_run_dir(out: str | os.PathLike, config: dict, kind: str) -> tuple[Pa
                 old = json.loads(marker.read_text())
             except (OSError, json.JSONDecodeError) as exc:
                 raise StoreError(f"{marker} is unreadable ({exc}); move the directory away") from exc
+            if not isinstance(old, dict):
+                raise StoreError(f"{marker} holds no run record ({type(old).__name__}); move the directory away")
             if old.get("kind") != kind or old.get("fingerprint") != fp:
                 raise ResumeConflictError(
                     f"{str(path)!r} already holds a {old.get('kind')!r} run with a different "

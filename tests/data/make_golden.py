@@ -1,0 +1,77 @@
+"""Write the golden grasp file ``tests/data/golden/grasps_v1.h5`` (+ ``meta_v1.json``).
+
+Run once per format version, from the repository root, and commit the output:
+
+    python tests/data/make_golden.py
+
+Never regenerate the files of an existing version: ``test_grasp_golden.py`` reads them with
+h5py alone, so a change of the writer that old files would not survive makes it fail.
+
+The set: 3 grasps of a 2-DoF hand (3 MuJoCo joints, the third coupled to the second) on a
+unit-scaled object, 2 contacts each. Grasp 1 is rotated 90 deg about z and shifted by
+t = (0.1, 0, 0) m, and its first contact is the hand-frame point (0.05, 0, 0) m, so it must
+sit at R(q) @ (0.05, 0, 0) + t = (0.1, 0.05, 0) m in the object frame.
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from graspsmith.data.grasp_format import GraspSet, write_grasp_set
+
+GOLDEN = Path(__file__).resolve().parent / "golden"
+
+
+def golden_set() -> GraspSet:
+    h = math.sqrt(0.5)
+    return GraspSet(
+        hand_name="golden_hand",
+        hand_model_file="golden_hand.xml",
+        hand_source={"package": "graspsmith-tests", "version": "1", "file": "golden_hand.xml"},
+        object_id="cube_5cm",
+        object_scale=1.0,
+        object_source="tests/cube_5cm.obj",
+        grasp_type="pinch",
+        joint_names=("thumb", "index"),
+        translation=np.array([[0.0, 0.0, 0.1], [0.1, 0.0, 0.0], [0.0, -0.08, 0.02]]),
+        quaternion_wxyz=np.array([[1.0, 0.0, 0.0, 0.0], [h, 0.0, 0.0, h], [0.0, 1.0, 0.0, 0.0]]),
+        joint_values=np.array([[0.1, 0.2], [0.3, 0.4], [-0.5, 1.5]]),
+        mujoco_joint_names=("thumb_j", "index_j1", "index_j2"),
+        mujoco_qpos=np.array([[0.1, 0.2, 0.2], [0.3, 0.4, 0.4], [-0.5, 1.5, 1.5]]),
+        contact_points=np.array([
+            [[0.0, 0.0, 0.025], [0.0, 0.01, 0.025]],
+            [[0.1, 0.05, 0.0], [0.025, 0.0, 0.0]],
+            [[0.0, -0.025, 0.0], [0.0, 0.025, 0.0]],
+        ]),
+        contact_normals=np.array([
+            [[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]],
+            [[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]],
+            [[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]],
+        ]),
+        contact_indices=np.array([[3, 17], [0, 5], [81, 42]]),
+        energies={
+            "total": np.array([0.5, 1.25, 3.0]),
+            "fc": np.array([0.25, 1.0, 2.0]),
+            "dis": np.array([0.125, 0.125, 0.5]),
+        },
+        seed=7,
+        grasp_ids=np.array([10, 11, 12]),
+    )
+
+
+def main() -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        h5 = Path(tmp) / "grasps.h5"
+        meta = write_grasp_set(h5, golden_set(), {"note": "golden file of format version 1"})
+        GOLDEN.mkdir(exist_ok=True)
+        shutil.copyfile(h5, GOLDEN / "grasps_v1.h5")
+        shutil.copyfile(meta, GOLDEN / "meta_v1.json")
+
+
+if __name__ == "__main__":
+    main()
