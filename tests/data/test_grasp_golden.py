@@ -137,3 +137,24 @@ def test_golden_matches_make_golden():
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     assert mod.golden_set() == read_grasp_set(H5)
+
+
+def test_docs_reading_example_runs_on_golden():
+    """The h5py-only example in docs/formats.md works and agrees with the convention."""
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "formats.md").read_text()
+    section = doc[doc.index("### Reading without graspsmith"):]
+    start = section.index("```python\n") + len("```python\n")
+    code = section[start:section.index("\n```", start)]
+    assert len(code.splitlines()) <= 10
+    ns: dict = {"path": H5}
+    exec(compile(code, "docs/formats.md", "exec"), ns)
+    assert list(ns["joints"]) == ["thumb", "index"]
+    np.testing.assert_array_equal(ns["joints"]["index"], [0.2, 0.4, 1.5])
+    assert list(ns["energies"]) == ["total", "fc", "dis"]
+    assert ns["source"]["package"] == "graspsmith-tests"
+    R, t = ns["R"], ns["t"]
+    assert R.shape == (3, 3, 3)
+    for i in range(3):
+        np.testing.assert_allclose(R[i] @ R[i].T, np.eye(3), atol=1e-12)
+        np.testing.assert_allclose(R[i], _quat_to_matrix(ns["q"][i]), atol=1e-12)
+    np.testing.assert_allclose(R[1] @ [0.05, 0.0, 0.0] + t[1], [0.1, 0.05, 0.0], atol=1e-15)
