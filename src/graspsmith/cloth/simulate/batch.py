@@ -1,0 +1,267 @@
+"""Batches of simulated cloth samples: resumable, parallel across processes, crash-isolated.
+
+Each sample runs in its own spawned worker process (Blender's state is global, and a crash
+of the simulator must not take the batch down). Sample ``i`` of a batch with seed ``K``
+uses the seed ``SeedSequence([K, i])`` (so it does not depend on ``--num`` or the worker
+count). Output directory::
+
+    run.json                      config fingerprint (graspsmith.data.atomic.prepare_run_dir)
+    FORMAT.md                     the sample file format (graspsmith.cloth.sample_format)
+    sample_000000.h5 ...          finished samples
+    sample_000007.failed.json     a failed sample: {"index", "seed", "reason"}
+    failures.json                 all failures so far (rewritten after each batch)
+
+A rerun skips finished and failed samples and never recomputes or duplicates them.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import multiprocessing as mp
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from graspsmith.cloth.camera import DepthCamera
+from graspsmith.cloth.simulate.engine import ENGINES, fail_reason
+from graspsmith.cloth.simulate.params import ClothPhysics, CrumpleParams
+from graspsmith.cloth.types import CLOTH_TYPES
+from graspsmith.data.atomic import atomic_write_bytes, atomic_write_json, prepare_run_dir
+from graspsmith.errors import ConfigError
+
+log = logging.getLogger(__name__)
+
+STATE_KINDS = ("crumpled", "hanging")
+RUN_KIND = "cloth.simulate"
+
+
+@dataclass(frozen=True)
+class SimBatchConfig:
+    """What determines the samples of a batch (``num`` is not part of it: a rerun with a
+    larger ``num`` extends the same batch).
+
+    Attributes:
+        cloth_type: one of ``CLOTH_TYPES``.
+        seed: batch seed (>= 0).
+        state: ``"crumpled"`` or ``"hanging"``.
+        engine: ``"blender"`` or ``"mujoco"``.
+        resolution: vertices along a 0.7 m side (see :func:`graspsmith.cloth.assets.make_cloth`).
+        hang_height: height of the held vertex for ``"hanging"`` [m].
+        crumple: the crumple procedure.
+        camera: the depth camera of the point cloud.
+    """
+
+    cloth_type: str = "towel"
+    seed: int = 0
+    state: str = "crumpled"
+    engine: str = "blender"
+    resolution: int = 30
+    hang_height: float = 1.0
+    crumple: CrumpleParams = field(default_factory=CrumpleParams)
+    camera: DepthCamera = field(default_factory=lambda: DepthCamera(depth_noise_std=0.002))
+
+    def __post_init__(self) -> None:
+        if self.cloth_type not in CLOTH_TYPES:
+            raise ConfigError(f"cloth_type must be one of {CLOTH_TYPES}, got {self.cloth_type!r}")
+        if self.state not in STATE_KINDS:
+            raise ConfigError(f"state must be one of {STATE_KINDS}, got {self.state!r}")
+        if self.engine not in ENGINES:
+            raise ConfigError(f"engine must be one of {ENGINES}, got {self.engine!r}")
+        if int(self.seed) != self.seed or self.seed < 0:
+            raise ConfigError(f"seed must be a non-negative integer, got {self.seed!r}")
+        if int(self.resolution) != self.resolution or self.resolution < 4:
+            raise ConfigError(f"resolution must be an integer >= 4, got {self.resolution!r}")
+        if not (0.1 < self.hang_height < 3.0):
+            raise ConfigError(f"hang_height must be in (0.1, 3) m, got {self.hang_height!r}")
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["camera"] = self.camera.to_dict()
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> SimBatchConfig:
+        d = dict(d)
+        cr = dict(d.pop("crumple"))
+        cr["base"] = ClothPhysics(**cr["base"])
+        for k in ("lift_height_range", "mass_range", "tension_range", "bending_range"):
+            cr[k] = tuple(cr[k])
+        cam = {k: tuple(v) if isinstance(v, list) else v for k, v in d.pop("camera").items()}
+        return cls(crumple=CrumpleParams(**cr), camera=DepthCamera(**cam), **d)
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Outcome of :func:`run_batch`.
+
+    Attributes:
+        out: the run directory.
+        computed: indices simulated successfully by this call.
+        failed: indices that failed in this call.
+        skipped: indices already finished (or failed) before this call.
+        wall_time: seconds this call took [s].
+    """
+
+    out: Path
+    computed: list[int]
+    failed: list[int]
+    skipped: list[int]
+    wall_time: float
+
+
+def sample_seed(batch_seed: int, index: int) -> int:
+    """Seed of sample ``index`` of a batch: ``SeedSequence([batch_seed, index])`` (uint32)."""
+    return int(np.random.SeedSequence([int(batch_seed), int(index)]).generate_state(1)[0])
+
+
+def sample_path(out: Path, index: int) -> Path:
+    return Path(out) / f"sample_{index:06d}.h5"
+
+
+def failure_path(out: Path, index: int) -> Path:
+    return Path(out) / f"sample_{index:06d}.failed.json"
+
+
+def simulate_sample(cfg: SimBatchConfig, index: int, out: Path) -> Path:
+    """Simulate, observe, score and write sample ``index`` (in this process).
+
+    Returns:
+        The written ``.h5`` path.
+    Raises:
+        SimulationError (or any simulator error): the sample failed.
+    """
+    from graspsmith.cloth.assets import make_cloth
+    from graspsmith.cloth.camera import render_point_cloud
+    from graspsmith.cloth.sample_format import compute_scores, write_sample
+    from graspsmith.cloth.simulate.engine import get_engine
+    from graspsmith.cloth.types import ClothState
+
+    seed = sample_seed(cfg.seed, index)
+    rng = np.random.default_rng(seed)
+    engine = get_engine(cfg.engine)
+    asset = make_cloth(cfg.cloth_type, cfg.resolution)
+    if cfg.state == "crumpled":
+        state = engine.crumple(asset, cfg.crumple, seed)
+    else:
+        vid = int(rng.integers(len(asset.rest_vertices)))
+        state = engine.hang(asset, vid, cfg.hang_height, seed, physics=cfg.crumple.sample_physics(rng))
+    state = ClothState(asset=state.asset, vertices=state.vertices,
+                       info={**state.info, "sample_index": int(index)})
+    pc = render_point_cloud(state.vertices, asset.faces, cfg.camera, rng)
+    scores = compute_scores(state)
+    return write_sample(sample_path(out, index), state, pc, seed=seed, sample_index=index,
+                        scores=scores)
+
+
+def _record_failure(out: Path, cfg: SimBatchConfig, index: int, reason: str) -> None:
+    atomic_write_json(failure_path(out, index),
+                      {"index": index, "seed": sample_seed(cfg.seed, index), "reason": reason})
+
+
+def _worker(cfg_dict: dict, index: int, out: str) -> None:
+    """Entry point of a worker process: one sample; failures go to its failure file."""
+    logging.basicConfig(level=logging.WARNING)
+    cfg = SimBatchConfig.from_dict(cfg_dict)
+    try:
+        simulate_sample(cfg, index, Path(out))
+    except Exception as exc:  # recorded, never lost: the batch goes on
+        _record_failure(Path(out), cfg, index, fail_reason(exc))
+
+
+def run_batch(cfg: SimBatchConfig, out: str | Path, num: int, workers: int = 1,
+              progress: bool = True) -> BatchResult:
+    """Simulate samples ``0..num-1`` into ``out``, skipping finished/failed ones.
+
+    Args:
+        cfg: the batch config (its fingerprint guards ``out``).
+        out: run directory (created; resumed when it holds the same config).
+        num: number of samples wanted in total (>= 1).
+        workers: parallel worker processes; 0 runs in this process (no crash isolation).
+        progress: show a tqdm progress bar (stderr).
+    Raises:
+        ResumeConflictError / StoreError: ``out`` holds another run or foreign files.
+    """
+    from tqdm import tqdm
+
+    from graspsmith.cloth import sample_format
+
+    if int(num) != num or num < 1:
+        raise ConfigError(f"num must be an integer >= 1, got {num!r}")
+    if int(workers) != workers or workers < 0:
+        raise ConfigError(f"workers must be an integer >= 0, got {workers!r}")
+    t0 = time.perf_counter()
+    path, _ = prepare_run_dir(out, cfg.to_dict(), RUN_KIND)
+    fmt = path / "FORMAT.md"
+    if not fmt.exists():
+        atomic_write_bytes(fmt, (sample_format.__doc__ or "").encode())
+    skipped = [i for i in range(num) if sample_path(path, i).exists() or failure_path(path, i).exists()]
+    todo = [i for i in range(num) if i not in set(skipped)]
+    computed: list[int] = []
+    failed: list[int] = []
+
+    def finish(i: int, exitcode: int | None = 0) -> None:
+        if sample_path(path, i).exists():
+            computed.append(i)
+            return
+        if not failure_path(path, i).exists():
+            _record_failure(path, cfg, i, f"worker process died (exit code {exitcode})")
+        failed.append(i)
+        log.warning("cloth sample %d failed: %s", i,
+                    json.loads(failure_path(path, i).read_text())["reason"])
+
+    bar = tqdm(total=len(todo), desc=f"cloth simulate {cfg.cloth_type}", unit="sample",
+               disable=not progress)
+    try:
+        if workers == 0:
+            for i in todo:
+                try:
+                    simulate_sample(cfg, i, path)
+                except Exception as exc:
+                    _record_failure(path, cfg, i, fail_reason(exc))
+                finish(i)
+                bar.update(1)
+        else:
+            ctx = mp.get_context("spawn")
+            running: dict[int, mp.process.BaseProcess] = {}
+            queue = list(todo)
+            cfg_dict = cfg.to_dict()
+            try:
+                while queue or running:
+                    while queue and len(running) < workers:
+                        i = queue.pop(0)
+                        p = ctx.Process(target=_worker, args=(cfg_dict, i, str(path)), daemon=True)
+                        p.start()
+                        running[i] = p
+                    for i, p in list(running.items()):
+                        if not p.is_alive():
+                            p.join()
+                            del running[i]
+                            finish(i, p.exitcode)
+                            bar.update(1)
+                    time.sleep(0.05)
+            finally:
+                for p in running.values():  # interrupted: stop only our own workers
+                    p.terminate()
+                    p.join()
+    finally:
+        bar.close()
+        _write_failures_summary(path)
+    return BatchResult(out=path, computed=sorted(computed), failed=sorted(failed),
+                       skipped=skipped, wall_time=time.perf_counter() - t0)
+
+
+def _write_failures_summary(path: Path) -> None:
+    items = []
+    for p in sorted(path.glob("sample_*.failed.json")):
+        try:
+            items.append(json.loads(p.read_text()))
+        except (OSError, json.JSONDecodeError):
+            continue
+    atomic_write_json(path / "failures.json", items)
+
+
+__all__ = ["STATE_KINDS", "BatchResult", "SimBatchConfig", "failure_path", "run_batch",
+           "sample_path", "sample_seed", "simulate_sample"]
