@@ -11,6 +11,7 @@ Run directory layout (all writes atomic; a killed run resumes where it stopped):
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import logging
 import time
 from collections.abc import Callable
@@ -151,6 +152,16 @@ class GraspSynthesizer:
         }
 
 
+def _first(gs: GraspSet, n: int) -> GraspSet:
+    """The first ``n`` grasps of ``gs`` (the last batch may be padded to size 2)."""
+    per_grasp = {
+        f.name: getattr(gs, f.name)[:n]
+        for f in dataclasses.fields(gs)
+        if isinstance(getattr(gs, f.name), np.ndarray)
+    }
+    return dataclasses.replace(gs, energies={k: v[:n] for k, v in gs.energies.items()}, **per_grasp)
+
+
 def _np(t: torch.Tensor) -> np.ndarray:
     return t.detach().double().cpu().numpy()
 
@@ -191,9 +202,9 @@ def synthesize(
             with contextlib.suppress(FileNotFoundError):
                 ckpt.unlink()
         sets.append(gs)
-    merged = concat_grasp_sets(sets) if len(sets) > 1 else sets[0]
-    if merged.translation.shape[0] > cfg.num_grasps:
-        merged = merged.take(np.arange(cfg.num_grasps))
+    merged = concat_grasp_sets(sets, seed=cfg.seed) if len(sets) > 1 else sets[0]
+    if merged.n_grasps > cfg.num_grasps:
+        merged = _first(merged, cfg.num_grasps)
     if run_dir is not None:
         write_grasp_set(run_dir / "grasps.h5", merged, syn.meta())
     return SynthesisResult(merged, run_dir, computed, reused, time.perf_counter() - t0)
