@@ -120,7 +120,9 @@ class ForceClosureCfg:
     @classmethod
     def paper(cls, **overrides) -> ForceClosureCfg:
         """The paper's literal ``E_QP·exp(−Σσ(W))``: no scale, offset or ½ factor."""
-        base = cls(scale=1.0, offset=0.0, qp_value_factor=1.0, rank_reduction="sum", rank_weight=1.0)
+        base = cls(
+            scale=1.0, offset=0.0, qp_value_factor=1.0, rank_reduction="sum", rank_weight=1.0
+        )
         return replace(base, **overrides)
 
     @classmethod

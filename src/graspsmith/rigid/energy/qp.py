@@ -74,7 +74,9 @@ def _bounds(bound: float | torch.Tensor, B: int, n: int, like: torch.Tensor, nam
     try:
         return t.expand(B, n).clone()
     except RuntimeError as exc:
-        raise ShapeError(f"{name} must broadcast to (B, n) = {(B, n)}, got {tuple(t.shape)}") from exc
+        raise ShapeError(
+            f"{name} must broadcast to (B, n) = {(B, n)}, got {tuple(t.shape)}"
+        ) from exc
 
 
 def _certificate(W, gamma, lower, upper):
@@ -83,7 +85,9 @@ def _certificate(W, gamma, lower, upper):
     value = (v * v).sum(-1)
     a = torch.einsum("bkn,bk->bn", W, v)  # (B, n) = Wᵀv
     m = torch.minimum(a * lower, a * upper).sum(-1)
-    bound = torch.where(value > 0, m.clamp_min(0) ** 2 / value.clamp_min(1e-300), torch.zeros_like(m))
+    bound = torch.where(
+        value > 0, m.clamp_min(0) ** 2 / value.clamp_min(1e-300), torch.zeros_like(m)
+    )
     return value, torch.minimum(bound, value)
 
 
@@ -144,6 +148,9 @@ def solve_box_lsq(
     iters = torch.zeros(B, dtype=torch.int64, device=W.device)
     active = finite.clone()
     value, bound = _certificate(W, x, lo, hi)
+    best_x, best_value, best_bound = x.clone(), value.clone(), bound.clone()
+    best_z1, best_z2 = z1.clone(), z2.clone()
+    best_gap = value - bound
     for it in range(max_iter):
         conv = (value - bound) <= tol_abs + tol_rel * value
         active = active & ~conv
@@ -152,15 +159,38 @@ def solve_box_lsq(
         idx = active.nonzero().squeeze(-1)
         Wa, xa, z1a, z2a, loa, hia = W[idx], x[idx], z1[idx], z2[idx], lo[idx], hi[idx]
         xn, z1n, z2n = _mehrotra_step(Wa, xa, z1a, z2a, loa, hia, eye)
+        vn, bn = _certificate(Wa, xn, loa, hia)
+        # A step that left the interior or went non-finite (round-off at a tolerance below
+        # what float64 can certify) is rejected and the problem stops at its last iterate.
+        ok = (
+            torch.isfinite(vn)
+            & torch.isfinite(bn)
+            & ((xn - loa) > 0).all(-1)
+            & ((hia - xn) > 0).all(-1)
+            & (z1n > 0).all(-1)
+            & (z2n > 0).all(-1)
+        )
+        if not bool(ok.all()):
+            active = active.index_fill(0, idx[~ok], False)
+            idx, xn, z1n, z2n, vn, bn = idx[ok], xn[ok], z1n[ok], z2n[ok], vn[ok], bn[ok]
         x = x.index_copy(0, idx, xn)
         z1 = z1.index_copy(0, idx, z1n)
         z2 = z2.index_copy(0, idx, z2n)
         iters = iters.index_add(0, idx, torch.ones_like(idx))
-        vn, bn = _certificate(Wa, xn, loa, hia)
         value = value.index_copy(0, idx, vn)
         bound = bound.index_copy(0, idx, bn)
+        # Keep the iterate with the smallest certified gap (the IPM is not monotone in it).
+        better = (vn - bn) <= best_gap[idx]
+        bi = idx[better]
+        best_x = best_x.index_copy(0, bi, xn[better])
+        best_z1 = best_z1.index_copy(0, bi, z1n[better])
+        best_z2 = best_z2.index_copy(0, bi, z2n[better])
+        best_gap = best_gap.index_copy(0, bi, (vn - bn)[better])
+        best_value = best_value.index_copy(0, bi, vn[better])
+        best_bound = best_bound.index_copy(0, bi, bn[better])
         _LOG.debug("box-lsq iter %d: %d active", it, idx.numel())
 
+    x, z1, z2, value, bound = best_x, best_z1, best_z2, best_value, best_bound
     gap = value - bound
     converged = finite & (gap <= tol_abs + tol_rel * value)
     Qx = torch.einsum("bkn,bk->bn", W, torch.einsum("bkn,bn->bk", W, x))
@@ -215,10 +245,14 @@ def _mehrotra_step(W, x, z1, z2, lo, hi, eye):
     dx = solve(-rd + r1 / s1 - r2 / s2)
     dz1 = (r1 - z1 * dx) / s1
     dz2 = (r2 + z2 * dx) / s2
-    a = torch.stack(
-        [step_len(s1, dx), step_len(s2, -dx), step_len(z1, dz1), step_len(z2, dz2)], -1
-    ).amin(-1).clamp(max=1.0)[:, None]
-    mu_aff = (((s1 + a * dx) * (z1 + a * dz1)).sum(-1) + ((s2 - a * dx) * (z2 + a * dz2)).sum(-1)) / n2
+    a = (
+        torch.stack([step_len(s1, dx), step_len(s2, -dx), step_len(z1, dz1), step_len(z2, dz2)], -1)
+        .amin(-1)
+        .clamp(max=1.0)[:, None]
+    )
+    mu_aff = (
+        ((s1 + a * dx) * (z1 + a * dz1)).sum(-1) + ((s2 - a * dx) * (z2 + a * dz2)).sum(-1)
+    ) / n2
     sigma = (mu_aff / mu).clamp(0, 1) ** 3
     # Corrector: centring σμ plus the second-order Mehrotra term.
     smu = (sigma * mu)[:, None]
