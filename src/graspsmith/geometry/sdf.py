@@ -1,0 +1,599 @@
+"""Exact and grid signed distance to a triangle mesh, differentiable in torch, CPU or GPU.
+
+Two evaluators, chosen by measurement (``benchmarks/bench_sdf.py``, ``docs/bench_sdf.md``):
+
+* :class:`MeshSdf` -- the *exact* distance to the triangle surface. NVIDIA Warp's BVH
+  (``warp-lang``, runs on CPU and CUDA) finds the closest face and the inside/outside sign
+  in float32; the closest point on that face is then recomputed in torch in the query's
+  dtype (float32 or float64), so distances are exact to the query precision. The sign
+  comes from the angle-weighted pseudo-normal for watertight meshes and from the
+  generalized (fast) winding number for open ones; for a point whose closest point lies
+  inside a face and that is close to the surface, the sign is the side of that face's
+  plane, which is exact and does not suffer from float32. Gradients are analytic
+  (a custom :class:`torch.autograd.Function`): ``d distance / d points = sign * (p - c) / |p - c|``,
+  the unit outward direction, with the face normal where ``|p - c| = 0``.
+* :class:`SdfGrid` -- a dense grid of exact signed distances sampled once per object and
+  read back by trilinear interpolation (``torch.nn.functional.grid_sample``), which is
+  differentiable by autograd. Cheap for thousands of points (penetration terms); its error
+  near the surface is of the order of the voxel size times the local curvature (measured
+  in the benchmark). Outside the grid box it returns the value at the nearest box point
+  plus the distance to the box, an upper bound that keeps gradients pointing inward.
+
+All coordinates are in the mesh frame [m]; signed distances are positive outside.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import math
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from graspsmith.errors import (
+    ConfigError,
+    DependencyMissingError,
+    MeshError,
+    NonFiniteError,
+    ShapeError,
+)
+
+_log = logging.getLogger(__name__)
+
+NormalMode = Literal["face", "smooth"]
+
+#: Below this unsigned distance [m] the gradient direction is the face normal.
+_ZERO_DIST = 1e-12
+
+
+# --------------------------------------------------------------------------------------
+# configs and results
+# --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SdfCfg:
+    """How the exact signed distance is evaluated.
+
+    Attributes:
+        normal_mode: ``"face"`` -- the normal of the closest face (piecewise constant,
+            exact for flat-faced objects); ``"smooth"`` -- barycentric interpolation of
+            angle-weighted vertex normals at the closest point (continuous; better on
+            finely tessellated curved meshes, wrong near sharp box edges).
+        sign_band: relative band (fraction of the mesh's bounding-box diagonal) within
+            which an open mesh takes the sign from the closest face's plane when the closest
+            point is inside that face; outside it the winding number decides.
+        winding_accuracy: Warp's fast-winding-number accuracy (dipole expansion factor
+            beta; larger is more accurate and slower).
+        refine_float64: for float64 queries, re-pick the closest face among the faces that
+            share a vertex with Warp's (float32) choice, so that distances are exact and
+            smooth to float64 precision (Warp's float32 search cannot tell apart faces whose
+            distances differ by less than ~1e-7 relative). Costs ~10-20 extra point-triangle
+            tests per point; float32 queries never need it.
+    """
+
+    normal_mode: NormalMode = "face"
+    sign_band: float = 1e-3
+    winding_accuracy: float = 2.0
+    refine_float64: bool = True
+
+    def __post_init__(self) -> None:
+        if self.normal_mode not in ("face", "smooth"):
+            raise ConfigError(
+                f"SdfCfg.normal_mode must be 'face' or 'smooth', got {self.normal_mode!r}"
+            )
+        if not (0.0 <= self.sign_band < 1.0):
+            raise ConfigError(f"SdfCfg.sign_band must be in [0, 1), got {self.sign_band}")
+        if not (self.winding_accuracy > 0.0):
+            raise ConfigError(f"SdfCfg.winding_accuracy must be > 0, got {self.winding_accuracy}")
+
+
+@dataclass(frozen=True)
+class SdfGridCfg:
+    """The precomputed signed-distance grid.
+
+    Attributes:
+        resolution: samples along the longest side of the padded bounding box (>= 8); the
+            other sides get the same voxel size, so voxels are cubes.
+        padding: margin added around the mesh's bounding box on every side [m] (>= 0).
+    """
+
+    resolution: int = 64
+    padding: float = 0.02
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.resolution, int) or not (8 <= self.resolution <= 1024):
+            raise ConfigError(
+                f"SdfGridCfg.resolution must be an int in [8, 1024], got {self.resolution!r}"
+            )
+        if not (self.padding >= 0.0 and math.isfinite(self.padding)):
+            raise ConfigError(
+                f"SdfGridCfg.padding must be a finite value >= 0 [m], got {self.padding}"
+            )
+
+
+@dataclass(frozen=True)
+class SignedDistanceResult:
+    """Exact signed distance of query points to a mesh.
+
+    Attributes:
+        distance: (...,) signed distance [m], positive outside, negative inside;
+            differentiable w.r.t. the query points.
+        normal: (..., 3) unit outward surface normal at the closest point (see
+            :attr:`SdfCfg.normal_mode`); not differentiable (detached).
+        closest: (..., 3) closest point on the surface, mesh frame [m]; detached.
+        face: (...,) int64 index of the closest face.
+    """
+
+    distance: torch.Tensor
+    normal: torch.Tensor
+    closest: torch.Tensor
+    face: torch.Tensor
+
+
+# --------------------------------------------------------------------------------------
+# warp kernels (built lazily: importing graspsmith does not import warp)
+# --------------------------------------------------------------------------------------
+@functools.cache
+def _warp() -> tuple[Any, Any, Any]:
+    """Import warp once, quietly, and define the two query kernels."""
+    try:
+        import warp as wp
+    except ImportError as exc:  # pragma: no cover - warp-lang is a core dependency
+        raise DependencyMissingError(
+            "exact signed distance needs 'warp-lang' (pip install warp-lang)"
+        ) from exc
+    if wp.config.log_level <= wp.LOG_INFO:
+        wp.config.log_level = wp.LOG_WARNING  # no greeting / module-load lines on stdout
+    wp.init()
+
+    @wp.kernel
+    def query_pseudonormal(
+        mesh: wp.uint64,
+        pts: wp.array(dtype=wp.vec3),
+        face: wp.array(dtype=wp.int32),
+        sign: wp.array(dtype=wp.float32),
+    ):
+        i = wp.tid()
+        r = wp.mesh_query_point_sign_normal(mesh, pts[i], 1.0e10)
+        if r.result:
+            face[i] = r.face
+            sign[i] = r.sign
+        else:
+            face[i] = -1
+            sign[i] = 1.0
+
+    @wp.kernel
+    def query_winding(
+        mesh: wp.uint64,
+        pts: wp.array(dtype=wp.vec3),
+        accuracy: wp.float32,
+        face: wp.array(dtype=wp.int32),
+        sign: wp.array(dtype=wp.float32),
+    ):
+        i = wp.tid()
+        r = wp.mesh_query_point_sign_winding_number(mesh, pts[i], 1.0e10, accuracy, 0.5)
+        if r.result:
+            face[i] = r.face
+            sign[i] = r.sign
+        else:
+            face[i] = -1
+            sign[i] = 1.0
+
+    return wp, query_pseudonormal, query_winding
+
+
+# --------------------------------------------------------------------------------------
+# exact closest point on triangles (Ericson, Real-Time Collision Detection, 5.1.5)
+# --------------------------------------------------------------------------------------
+def closest_point_on_triangles(
+    p: torch.Tensor, a: torch.Tensor, b: torch.Tensor, c: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Closest point on each triangle to each point (no autograd intended).
+
+    Args:
+        p, a, b, c: (M, 3) float: query points and the triangles' corners [m].
+
+    Returns:
+        ``(closest (M, 3), interior (M,) bool)``; ``interior`` is True where the closest point
+        lies strictly inside the triangle (not on an edge or vertex).
+    """
+
+    def dot(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+        return (x * y).sum(-1)
+
+    ab, ac, ap = b - a, c - a, p - a
+    d1, d2 = dot(ab, ap), dot(ac, ap)
+    bp = p - b
+    d3, d4 = dot(ab, bp), dot(ac, bp)
+    cp = p - c
+    d5, d6 = dot(ab, cp), dot(ac, cp)
+    va = d3 * d6 - d5 * d4
+    vb = d5 * d2 - d1 * d6
+    vc = d1 * d4 - d3 * d2
+
+    tiny = torch.finfo(p.dtype).tiny
+    in_a = (d1 <= 0) & (d2 <= 0)
+    in_b = (d3 >= 0) & (d4 <= d3)
+    in_ab = (vc <= 0) & (d1 >= 0) & (d3 <= 0)
+    in_c = (d6 >= 0) & (d5 <= d6)
+    in_ac = (vb <= 0) & (d2 >= 0) & (d6 <= 0)
+    in_bc = (va <= 0) & ((d4 - d3) >= 0) & ((d5 - d6) >= 0)
+
+    denom = (va + vb + vc).clamp_min(tiny)
+    v = (vb / denom).unsqueeze(-1)
+    w = (vc / denom).unsqueeze(-1)
+    out = a + ab * v + ac * w  # interior
+    t_bc = ((d4 - d3) / ((d4 - d3) + (d5 - d6)).clamp_min(tiny)).unsqueeze(-1)
+    out = torch.where(in_bc.unsqueeze(-1), b + (c - b) * t_bc, out)
+    t_ac = (d2 / (d2 - d6).clamp_min(tiny)).unsqueeze(-1)
+    out = torch.where(in_ac.unsqueeze(-1), a + ac * t_ac, out)
+    out = torch.where(in_c.unsqueeze(-1), c, out)
+    t_ab = (d1 / (d1 - d3).clamp_min(tiny)).unsqueeze(-1)
+    out = torch.where(in_ab.unsqueeze(-1), a + ab * t_ab, out)
+    out = torch.where(in_b.unsqueeze(-1), b, out)
+    out = torch.where(in_a.unsqueeze(-1), a, out)
+    interior = ~(in_a | in_b | in_ab | in_c | in_ac | in_bc)
+    return out, interior
+
+
+# --------------------------------------------------------------------------------------
+# exact signed distance
+# --------------------------------------------------------------------------------------
+class _SignedDistanceFn(torch.autograd.Function):
+    """distance = f(points) with the analytic gradient ``grad_dir`` computed in forward."""
+
+    @staticmethod
+    def forward(
+        ctx, points: torch.Tensor, distance: torch.Tensor, grad_dir: torch.Tensor
+    ) -> torch.Tensor:  # type: ignore[override]
+        ctx.save_for_backward(grad_dir)
+        return distance.clone()
+
+    @staticmethod
+    def backward(ctx, grad_out: torch.Tensor):  # type: ignore[override]
+        (grad_dir,) = ctx.saved_tensors
+        return grad_out.unsqueeze(-1) * grad_dir, None, None
+
+
+class MeshSdf:
+    """Exact signed distance to one triangle mesh (see the module docstring).
+
+    Args:
+        vertices: (V, 3) float, mesh frame [m].
+        faces: (F, 3) int, outward (counter-clockwise seen from outside) winding.
+        watertight: True selects the pseudo-normal sign, False the winding-number sign.
+        cfg: :class:`SdfCfg`.
+
+    The Warp BVH is built on first use on each device and kept; face tensors are cached per
+    (device, dtype).
+    """
+
+    def __init__(
+        self, vertices: np.ndarray, faces: np.ndarray, watertight: bool, cfg: SdfCfg | None = None
+    ) -> None:
+        v = np.ascontiguousarray(vertices, dtype=np.float64)
+        f = np.ascontiguousarray(faces, dtype=np.int64)
+        if v.ndim != 2 or v.shape[1] != 3 or len(v) == 0:
+            raise ShapeError(f"vertices must be (V, 3) with V > 0, got {v.shape}")
+        if f.ndim != 2 or f.shape[1] != 3 or len(f) == 0:
+            raise ShapeError(f"faces must be (F, 3) with F > 0, got {f.shape}")
+        if f.min() < 0 or f.max() >= len(v):
+            raise MeshError(
+                f"face indices out of range [{f.min()}, {f.max()}] for {len(v)} vertices"
+            )
+        self.cfg = cfg or SdfCfg()
+        self.vertices = v
+        self.faces = f
+        self.watertight = bool(watertight)
+        tri = v[f]
+        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        nn = np.linalg.norm(n, axis=1, keepdims=True)
+        self.face_normals = n / np.maximum(nn, 1e-300)
+        self.vertex_normals = _angle_weighted_vertex_normals(v, f, self.face_normals)
+        self.sign_band = float(self.cfg.sign_band * np.linalg.norm(v.max(0) - v.min(0)))
+        self.face_neighbours = _vertex_sharing_faces(f, len(v))
+        self._wp_mesh: dict[str, Any] = {}
+        self._tensors: dict[tuple[str, torch.dtype], dict[str, torch.Tensor]] = {}
+
+    # -- caches -------------------------------------------------------------------------
+    def _device_mesh(self, device: torch.device) -> Any:
+        key = str(device)
+        if key not in self._wp_mesh:
+            wp, _, _ = _warp()
+            wdev = wp.device_from_torch(device)
+            pts = wp.array(self.vertices.astype(np.float32), dtype=wp.vec3, device=wdev)
+            idx = wp.array(self.faces.astype(np.int32).reshape(-1), dtype=wp.int32, device=wdev)
+            mesh = wp.Mesh(points=pts, indices=idx, support_winding_number=not self.watertight)
+            self._wp_mesh[key] = (mesh, pts, idx)  # keep the buffers alive with the mesh
+        return self._wp_mesh[key][0]
+
+    def _t(self, device: torch.device, dtype: torch.dtype) -> dict[str, torch.Tensor]:
+        key = (str(device), dtype)
+        if key not in self._tensors:
+            kw = {"device": device, "dtype": dtype}
+            self._tensors[key] = {
+                "v": torch.as_tensor(self.vertices, **kw),
+                "f": torch.as_tensor(self.faces, device=device),
+                "fn": torch.as_tensor(self.face_normals, **kw),
+                "vn": torch.as_tensor(self.vertex_normals, **kw),
+                "nbr": torch.as_tensor(self.face_neighbours, device=device),
+            }
+        return self._tensors[key]
+
+    # -- queries ------------------------------------------------------------------------
+    def closest_faces(self, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Closest face and Warp's sign for each point (float32 BVH query, no autograd).
+
+        Args:
+            points: (M, 3) float, mesh frame [m].
+
+        Returns:
+            ``(face (M,) int64, sign (M,) float32 in {-1, +1})``.
+        """
+        wp, k_pn, k_wn = _warp()
+        dev = points.device
+        mesh = self._device_mesh(dev)
+        p32 = points.detach().to(torch.float32).contiguous()
+        m = p32.shape[0]
+        face = torch.empty(m, dtype=torch.int32, device=dev)
+        sign = torch.empty(m, dtype=torch.float32, device=dev)
+        if m == 0:
+            return face.long(), sign
+        wdev = wp.device_from_torch(dev)
+        pts = wp.from_torch(p32, dtype=wp.vec3)
+        if self.watertight:
+            wp.launch(
+                k_pn,
+                dim=m,
+                inputs=[mesh.id, pts],
+                outputs=[wp.from_torch(face), wp.from_torch(sign)],
+                device=wdev,
+            )
+        else:
+            wp.launch(
+                k_wn,
+                dim=m,
+                inputs=[mesh.id, pts, float(self.cfg.winding_accuracy)],
+                outputs=[wp.from_torch(face), wp.from_torch(sign)],
+                device=wdev,
+            )
+        if dev.type == "cuda":  # warp launches on its own stream
+            wp.synchronize_device(wdev)
+        face64 = face.long()
+        if bool((face64 < 0).any()):
+            raise MeshError("closest-face query found no face (every face is degenerate?)")
+        return face64, torch.where(sign < 0, -1.0, 1.0)
+
+    def query(self, points: torch.Tensor) -> SignedDistanceResult:
+        """Exact signed distance, closest point and normal.
+
+        Args:
+            points: (..., 3) float32/float64, mesh frame [m]; any leading shape, e.g. (B, N, 3).
+
+        Returns:
+            :class:`SignedDistanceResult` with leading shape ``points.shape[:-1]``;
+            ``distance`` carries the analytic gradient w.r.t. ``points``.
+
+        Raises:
+            ShapeError: last dimension is not 3 or dtype is not floating point.
+            NonFiniteError: a point is NaN or inf.
+        """
+        if points.shape[-1:] != (3,) or not points.is_floating_point():
+            raise ShapeError(
+                f"points must be (..., 3) floating point, got {tuple(points.shape)} {points.dtype}"
+            )
+        lead = points.shape[:-1]
+        with torch.no_grad():
+            p = points.detach().reshape(-1, 3)
+            if not bool(torch.isfinite(p).all()):
+                raise NonFiniteError(f"points contain NaN or inf (shape {tuple(points.shape)})")
+            t = self._t(p.device, p.dtype)
+            face, wsign = self.closest_faces(p)
+            if p.dtype == torch.float64 and self.cfg.refine_float64:
+                face = self._refine(p, face, t)
+            fv = t["f"][face]  # (M, 3)
+            a, b, c = t["v"][fv[:, 0]], t["v"][fv[:, 1]], t["v"][fv[:, 2]]
+            closest, interior = closest_point_on_triangles(p, a, b, c)
+            diff = p - closest
+            dist = diff.norm(dim=-1)
+            fn = t["fn"][face]
+            plane = (diff * fn).sum(-1)
+            use_plane = interior if self.watertight else interior & (dist <= self.sign_band)
+            sign = torch.where(
+                use_plane, torch.where(plane < 0, -1.0, 1.0).to(p.dtype), wsign.to(p.dtype)
+            )
+            on_surface = dist <= _ZERO_DIST
+            grad_dir = torch.where(
+                on_surface.unsqueeze(-1),
+                fn,
+                diff * (sign / dist.clamp_min(_ZERO_DIST)).unsqueeze(-1),
+            )
+            if self.cfg.normal_mode == "face":
+                normal = fn
+            else:
+                bary = _barycentric(closest, a, b, c)
+                vn = t["vn"][fv]  # (M, 3, 3)
+                normal = F.normalize((bary.unsqueeze(-1) * vn).sum(1), dim=-1)
+            sdist = sign * dist
+        distance = _SignedDistanceFn.apply(points.reshape(-1, 3), sdist, grad_dir)
+        return SignedDistanceResult(
+            distance=distance.reshape(lead),
+            normal=normal.reshape(*lead, 3),
+            closest=closest.reshape(*lead, 3),
+            face=face.reshape(lead),
+        )
+
+    def _refine(
+        self, p: torch.Tensor, face: torch.Tensor, t: dict[str, torch.Tensor], chunk: int = 8192
+    ) -> torch.Tensor:
+        """(M,) the closest face among ``face`` and its vertex-sharing neighbours."""
+        out = face.clone()
+        for s in range(0, len(p), chunk):
+            cand = t["nbr"][face[s : s + chunk]]  # (m, K)
+            m, k = cand.shape
+            fv = t["f"][cand.reshape(-1)]
+            pp = p[s : s + chunk].unsqueeze(1).expand(m, k, 3).reshape(-1, 3)
+            cl, _ = closest_point_on_triangles(
+                pp, t["v"][fv[:, 0]], t["v"][fv[:, 1]], t["v"][fv[:, 2]]
+            )
+            d2 = ((pp - cl) ** 2).sum(-1).reshape(m, k)
+            out[s : s + chunk] = cand.gather(1, d2.argmin(1, keepdim=True)).squeeze(1)
+        return out
+
+
+def _vertex_sharing_faces(f: np.ndarray, n_vertices: int) -> np.ndarray:
+    """(F, K) int64: for each face, itself (column 0) and every face sharing a vertex with it,
+    padded by repeating the face itself."""
+    import scipy.sparse as sp
+
+    n_f = len(f)
+    inc = sp.csr_matrix(
+        (np.ones(3 * n_f, dtype=np.int32), (np.repeat(np.arange(n_f), 3), f.reshape(-1))),
+        shape=(n_f, n_vertices),
+    )
+    adj = (inc @ inc.T).tocsr()
+    counts = np.diff(adj.indptr)
+    k = int(counts.max())
+    out = np.repeat(np.arange(n_f, dtype=np.int64)[:, None], k + 1, axis=1)
+    rows = np.repeat(np.arange(n_f), counts)
+    cols = np.arange(len(adj.indices)) - np.repeat(adj.indptr[:-1], counts) + 1
+    out[rows, cols] = adj.indices
+    return out
+
+
+def _barycentric(
+    p: torch.Tensor, a: torch.Tensor, b: torch.Tensor, c: torch.Tensor
+) -> torch.Tensor:
+    """(M, 3) barycentric weights of points p lying on triangles (a, b, c)."""
+    v0, v1, v2 = b - a, c - a, p - a
+    d00, d01, d11 = (v0 * v0).sum(-1), (v0 * v1).sum(-1), (v1 * v1).sum(-1)
+    d20, d21 = (v2 * v0).sum(-1), (v2 * v1).sum(-1)
+    den = (d00 * d11 - d01 * d01).clamp_min(torch.finfo(p.dtype).tiny)
+    v = (d11 * d20 - d01 * d21) / den
+    w = (d00 * d21 - d01 * d20) / den
+    return torch.stack([1.0 - v - w, v, w], dim=-1).clamp(0.0, 1.0)
+
+
+def _angle_weighted_vertex_normals(v: np.ndarray, f: np.ndarray, fn: np.ndarray) -> np.ndarray:
+    """(V, 3) unit vertex normals, each face normal weighted by its corner angle."""
+    tri = v[f]
+    acc = np.zeros_like(v)
+    for k in range(3):
+        e1 = tri[:, (k + 1) % 3] - tri[:, k]
+        e2 = tri[:, (k + 2) % 3] - tri[:, k]
+        cosang = np.einsum("ij,ij->i", e1, e2) / np.maximum(
+            np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1), 1e-300
+        )
+        ang = np.arccos(np.clip(cosang, -1.0, 1.0))
+        np.add.at(acc, f[:, k], fn * ang[:, None])
+    return acc / np.maximum(np.linalg.norm(acc, axis=1, keepdims=True), 1e-300)
+
+
+# --------------------------------------------------------------------------------------
+# grid
+# --------------------------------------------------------------------------------------
+@dataclass
+class SdfGrid:
+    """Dense signed-distance samples on a regular grid, read by trilinear interpolation.
+
+    Attributes:
+        values: (D, H, W) float64 signed distances [m]; index ``[k, j, i]`` is the sample at
+            ``origin + voxel * (i, j, k)`` (x fastest, as ``grid_sample`` expects).
+        origin: (3,) lowest grid corner, mesh frame [m].
+        voxel: edge length of a voxel [m].
+        cfg: the :class:`SdfGridCfg` it was built with.
+    """
+
+    values: np.ndarray
+    origin: np.ndarray
+    voxel: float
+    cfg: SdfGridCfg
+    _cache: dict[tuple[str, torch.dtype], tuple[torch.Tensor, torch.Tensor, torch.Tensor]] = field(
+        default_factory=dict, repr=False
+    )
+
+    @property
+    def shape_xyz(self) -> tuple[int, int, int]:
+        """Samples along x, y, z."""
+        d, h, w = self.values.shape
+        return (w, h, d)
+
+    @classmethod
+    def build(cls, sdf: MeshSdf, cfg: SdfGridCfg | None = None, chunk: int = 262144) -> SdfGrid:
+        """Sample the exact signed distance of ``sdf`` on a grid over its padded bounding box.
+
+        Args:
+            sdf: the exact evaluator.
+            cfg: grid resolution and padding.
+            chunk: points per exact query (memory bound).
+        """
+        cfg = cfg or SdfGridCfg()
+        lo = sdf.vertices.min(0) - cfg.padding
+        hi = sdf.vertices.max(0) + cfg.padding
+        voxel = float((hi - lo).max() / (cfg.resolution - 1))
+        n = np.maximum(
+            np.ceil((hi - lo) / voxel - 1e-9).astype(int) + 1, 2
+        )  # samples per axis x, y, z
+        axes = [lo[i] + voxel * np.arange(n[i]) for i in range(3)]
+        zz, yy, xx = np.meshgrid(axes[2], axes[1], axes[0], indexing="ij")
+        # float32 queries: exact to ~1e-8 m, far below the interpolation error, and fast.
+        pts = torch.as_tensor(np.stack([xx, yy, zz], -1).reshape(-1, 3), dtype=torch.float32)
+        vals = torch.empty(len(pts), dtype=torch.float64)
+        for s in range(0, len(pts), chunk):
+            vals[s : s + chunk] = sdf.query(pts[s : s + chunk]).distance.detach()
+        values = vals.reshape(int(n[2]), int(n[1]), int(n[0])).numpy()
+        _log.debug("built SDF grid %s (voxel %.4g m)", values.shape, voxel)
+        return cls(values=values, origin=lo.astype(np.float64), voxel=voxel, cfg=cfg)
+
+    def _tensors(
+        self, device: torch.device, dtype: torch.dtype
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        key = (str(device), dtype)
+        if key not in self._cache:
+            vol = torch.as_tensor(self.values, device=device, dtype=dtype)[
+                None, None
+            ]  # (1, 1, D, H, W)
+            lo = torch.as_tensor(self.origin, device=device, dtype=dtype)
+            span = torch.as_tensor(
+                (np.array(self.shape_xyz, dtype=np.float64) - 1.0) * self.voxel,
+                device=device,
+                dtype=dtype,
+            )
+            self._cache[key] = (vol, lo, span)
+        return self._cache[key]
+
+    def query(self, points: torch.Tensor) -> torch.Tensor:
+        """Approximate signed distance by trilinear interpolation (autograd-differentiable).
+
+        Args:
+            points: (..., 3) float32/float64, mesh frame [m].
+
+        Returns:
+            (...,) signed distance [m], positive outside. Outside the grid box: value at the
+            nearest box point plus the distance to the box.
+        """
+        if points.shape[-1:] != (3,) or not points.is_floating_point():
+            raise ShapeError(
+                f"points must be (..., 3) floating point, got {tuple(points.shape)} {points.dtype}"
+            )
+        lead = points.shape[:-1]
+        vol, lo, span = self._tensors(points.device, points.dtype)
+        p = points.reshape(-1, 3)
+        pc = torch.maximum(torch.minimum(p, lo + span), lo)
+        outside = (p - pc).norm(dim=-1)
+        g = (2.0 * (pc - lo) / span - 1.0).reshape(1, 1, 1, -1, 3)
+        val = F.grid_sample(vol, g, mode="bilinear", padding_mode="border", align_corners=True)
+        return (val.reshape(-1) + outside).reshape(lead)
+
+
+__all__ = [
+    "MeshSdf",
+    "SdfCfg",
+    "SdfGrid",
+    "SdfGridCfg",
+    "SignedDistanceResult",
+    "closest_point_on_triangles",
+]
