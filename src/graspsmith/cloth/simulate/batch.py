@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 import logging
 import multiprocessing as mp
+import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -225,6 +226,9 @@ def run_batch(cfg: SimBatchConfig, out: str | Path, num: int, workers: int = 1,
                 bar.update(1)
         else:
             ctx = mp.get_context("spawn")
+            # bpy puts its own scripts/modules (holding another "bpy") on sys.path; a spawned
+            # child inherits sys.path and would then fail "No module named '_bpy'".
+            child_path = [p for p in sys.path if "/bpy/" not in p.replace("\\", "/")]
             running: dict[int, mp.process.BaseProcess] = {}
             queue = list(todo)
             cfg_dict = cfg.to_dict()
@@ -233,7 +237,11 @@ def run_batch(cfg: SimBatchConfig, out: str | Path, num: int, workers: int = 1,
                     while queue and len(running) < workers:
                         i = queue.pop(0)
                         p = ctx.Process(target=_worker, args=(cfg_dict, i, str(path)), daemon=True)
-                        p.start()
+                        saved, sys.path[:] = list(sys.path), child_path
+                        try:
+                            p.start()
+                        finally:
+                            sys.path[:] = saved
                         running[i] = p
                     for i, p in list(running.items()):
                         if not p.is_alive():

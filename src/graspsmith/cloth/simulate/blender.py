@@ -49,7 +49,7 @@ def import_bpy():
     except ImportError as exc:
         raise DependencyMissingError(
             "the Blender cloth engine needs 'bpy' (Python 3.11 only): "
-            "pip install 'graspsmith[cloth]'"
+            f"pip install 'graspsmith[cloth]' (import failed: {exc})"
         ) from exc
     return bpy
 

@@ -1,0 +1,223 @@
+"""Cloth engine: real Blender simulations on coarse cloths, the stretch plan, the batch runner."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from graspsmith.cloth.assets import make_cloth
+from graspsmith.cloth.simulate import ClothEngine, ClothPhysics, CrumpleParams, get_engine
+from graspsmith.cloth.simulate.batch import SimBatchConfig, run_batch, sample_seed
+from graspsmith.cloth.simulate.engine import plan_stretch, rest_geodesic
+from graspsmith.cloth.types import ClothState
+from graspsmith.errors import ConfigError, ResumeConflictError, ShapeError
+from graspsmith.geometry.raycast import RayCaster
+
+
+def projected_area(v: np.ndarray, faces: np.ndarray, axis: int, res: float = 0.005) -> float:
+    """Area [m^2] of the mesh's shadow along world ``axis`` (ray grid, ``res`` spacing)."""
+    ax = [i for i in range(3) if i != axis]
+    lo, hi = v[:, ax].min(0) - 0.01, v[:, ax].max(0) + 0.01
+    X, Y = np.meshgrid(np.arange(lo[0], hi[0], res), np.arange(lo[1], hi[1], res))
+    o = np.zeros((X.size, 3))
+    o[:, ax[0]], o[:, ax[1]], o[:, axis] = X.ravel(), Y.ravel(), v[:, axis].max() + 1.0
+    d = np.zeros_like(o)
+    d[:, axis] = -1.0
+    face, _ = RayCaster(v, faces).first_hit(o, d)
+    return float((face >= 0).sum() * res * res)
+
+
+@pytest.fixture(scope="module")
+def engine():
+    pytest.importorskip("bpy")
+    return get_engine("blender")
+
+
+@pytest.fixture(scope="module")
+def towel12():
+    return make_cloth("towel", resolution=12)
+
+
+def test_engine_protocol_and_unknown_name(engine):
+    assert isinstance(engine, ClothEngine)
+    assert engine.version().startswith("blender 5.")
+    with pytest.raises(ConfigError, match="unknown cloth engine"):
+        get_engine("bullet")
+
+
+def test_flat_area_projection_helper_is_exact_on_flat_towel(towel12):
+    np.testing.assert_allclose(projected_area(towel12.rest_vertices, towel12.faces, 2), 0.49, rtol=0.03)
+
+
+@pytest.mark.cloth
+def test_crumple_rests_on_table_and_is_crumpled(engine, towel12):
+    s = engine.crumple(towel12, CrumpleParams(), seed=3)
+    v = s.vertices
+    assert np.isfinite(v).all()
+    assert v[:, 2].min() >= -0.01
+    assert v[:, 2].max() < 0.3  # fell back onto the table
+    cover = projected_area(v, towel12.faces, axis=2)
+    assert cover < 0.85 * towel12.flat_area
+    assert {"engine", "physics", "picked_vertex", "lift_height", "seed", "yaw"} <= set(s.info)
+    p = CrumpleParams()
+    assert p.lift_height_range[0] <= s.info["lift_height"] <= p.lift_height_range[1]
+    assert p.mass_range[0] <= s.info["physics"]["mass"] <= p.mass_range[1]
+    # same seed, same state (Blender is deterministic given the scene reset)
+    s2 = engine.crumple(towel12, CrumpleParams(), seed=3)
+    np.testing.assert_allclose(s2.vertices, v, atol=1e-6)
+
+
+@pytest.mark.cloth
+def test_hang_holds_vertex_at_height_with_cloth_below(engine, towel12):
+    vid = int(towel12.clusters["C2"][0])
+    s = engine.hang(towel12, vid, height=0.9, seed=1, settle_time=2.0)
+    v = s.vertices
+    assert np.isfinite(v).all()
+    np.testing.assert_allclose(v[vid], [0.0, 0.0, 0.9], atol=2e-3)
+    assert v[:, 2].max() <= 0.9 + 5e-3
+    assert v[:, 2].mean() < 0.9 - 0.2
+    assert v[:, 2].min() > -0.01
+    # hanging, so narrow seen from above
+    assert projected_area(v, towel12.faces, axis=2) < 0.5 * towel12.flat_area
+
+
+@pytest.mark.cloth
+def test_grasp_lift_stretch_two_adjacent_corners_spreads_flat_towel(engine, towel12):
+    flat = towel12.rest_vertices.copy()
+    flat[:, 2] = 0.005
+    state = ClothState(asset=towel12, vertices=flat)
+    pins = [towel12.clusters["C1"], towel12.clusters["C2"]]
+    grip = np.stack([flat[p].mean(axis=0) for p in pins])
+    r = engine.grasp_lift_stretch(state, pins, grip, lift_height=0.9, settle_time=1.0)
+    assert r.ok, r.reason
+    v = r.vertices
+    assert np.isfinite(v).all()
+    np.testing.assert_allclose(r.gripper_positions[:, 2], 0.9)
+    # grippers moved apart along x (their line) to the tension limit, y unchanged
+    np.testing.assert_allclose(r.gripper_positions[:, 1], grip[:, 1])
+    width = r.gripper_positions[1, 0] - r.gripper_positions[0, 0]
+    assert grip[1, 0] - grip[0, 0] <= width <= 0.7 * 1.05 + 1e-9
+    # pinned vertices travelled with their grippers (attached, offsets kept)
+    for k in range(2):
+        np.testing.assert_allclose(v[pins[k]] - v[pins[k]].mean(0),
+                                   flat[pins[k]] - flat[pins[k]].mean(0), atol=5e-3)
+        np.testing.assert_allclose(v[pins[k]].mean(0), r.gripper_positions[k], atol=5e-3)
+    # hanging from two corners at 0.9 m: spread in the vertical plane, off the table
+    assert projected_area(v, towel12.faces, axis=1) > 0.8 * towel12.flat_area
+    assert v[:, 2].min() > 0.1
+
+
+@pytest.mark.cloth
+def test_grasp_lift_stretch_reports_explosion_instead_of_raising(engine, towel12):
+    broken = ClothState(asset=towel12, vertices=towel12.rest_vertices * 20.0)  # 7 m wide
+    pins = [towel12.clusters["C1"], towel12.clusters["C3"]]
+    grip = np.stack([broken.vertices[p].mean(axis=0) for p in pins])
+    r = engine.grasp_lift_stretch(broken, pins, grip, lift_height=0.5, settle_time=0.3)
+    assert not r.ok
+    assert "exploded" in r.reason or "NaN" in r.reason
+
+
+def test_grasp_lift_stretch_rejects_bad_pins(towel12):
+    from graspsmith.cloth.simulate.blender import BlenderEngine
+
+    e = BlenderEngine()  # validation happens before bpy is touched
+    st = ClothState(asset=towel12, vertices=towel12.rest_vertices.copy())
+    with pytest.raises(ShapeError, match="grip_positions"):
+        e.grasp_lift_stretch(st, [np.array([0]), np.array([1])], np.zeros((3, 3)))
+    with pytest.raises(ShapeError, match="pins"):
+        e.grasp_lift_stretch(st, [np.array([0]), np.array([10_000])], np.zeros((2, 3)))
+    with pytest.raises(ShapeError, match="share"):
+        e.grasp_lift_stretch(st, [np.array([0, 1]), np.array([1])], np.zeros((2, 3)))
+
+
+def test_rest_geodesic_straight_and_around_the_armpit():
+    t = make_cloth("towel")
+    c1, c3 = t.clusters["C1"], t.clusters["C3"]
+    i = int(c1[np.argmin(t.rest_vertices[c1].sum(1))])  # the corner (-0.35, -0.35)
+    j = int(c3[np.argmax(t.rest_vertices[c3].sum(1))])  # the corner (0.35, 0.35)
+    np.testing.assert_allclose(rest_geodesic(t, i, j), 0.7 * np.sqrt(2), rtol=1e-9)
+    s = make_cloth("tshirt")
+    hem = int(np.argmin(np.linalg.norm(s.rest_vertices[:, :2] - [-0.25, -0.35], axis=1)))
+    slv = int(np.argmin(np.linalg.norm(s.rest_vertices[:, :2] - [-0.475, 0.135], axis=1)))
+    around = np.hypot(0.0, 0.45) + np.hypot(0.225, 0.035)  # hem -> armpit -> sleeve end
+    straight = np.linalg.norm(s.rest_vertices[hem] - s.rest_vertices[slv])
+    g = rest_geodesic(s, hem, slv)
+    assert g > straight * 1.1
+    assert 0.97 * around < g < 1.1 * around
+
+
+def test_plan_stretch_limits():
+    t = make_cloth("towel", resolution=12)
+    flat = t.rest_vertices.copy()
+    st = ClothState(asset=t, vertices=flat)
+    a, b = int(t.clusters["C1"][0]), int(t.clusters["C2"][0])
+    grip = flat[[a, b]]
+    plan = plan_stretch(st, [np.array([a]), np.array([b])], grip, 0.5, None, 1.0, 0.05)
+    np.testing.assert_allclose(plan.rest_length, np.linalg.norm(flat[a] - flat[b]))
+    np.testing.assert_allclose(plan.target_width, plan.rest_length * 1.05)
+    np.testing.assert_allclose(np.linalg.norm(np.diff(plan.waypoints[-1], axis=0)), plan.target_width)
+    np.testing.assert_allclose(plan.waypoints[1:, :, 2], 0.5)
+    plan2 = plan_stretch(st, [np.array([a]), np.array([b])], grip, 0.5, 0.3, 1.0, 0.05)
+    # already wider than stretch_width: no inward motion
+    np.testing.assert_allclose(plan2.waypoints[-1], plan2.waypoints[1])
+    with pytest.raises(ConfigError):
+        plan_stretch(st, [np.array([a]), np.array([b])], grip, -1.0, None, 1.0, 0.05)
+
+
+def test_sample_seed_is_deterministic_and_distinct():
+    seeds = [sample_seed(7, i) for i in range(100)]
+    assert seeds == [sample_seed(7, i) for i in range(100)]
+    assert len(set(seeds)) == 100
+    assert sample_seed(8, 0) != sample_seed(7, 0)
+
+
+def _tiny_cfg(**kw) -> SimBatchConfig:
+    fast = CrumpleParams(settle_time=1.0, hold_time=0.2, lift_height_range=(0.4, 0.5))
+    return SimBatchConfig(cloth_type="towel", resolution=8, crumple=kw.pop("crumple", fast), **kw)
+
+
+@pytest.mark.cloth
+def test_batch_resume_computes_only_new_samples(tmp_path):
+    pytest.importorskip("bpy")
+    cfg = _tiny_cfg(seed=5)
+    r1 = run_batch(cfg, tmp_path / "run", num=2, workers=0, progress=False)
+    assert r1.computed == [0, 1] and r1.failed == [] and r1.skipped == []
+    files = sorted((tmp_path / "run").glob("sample_*.h5"))
+    mtimes = [f.stat().st_mtime_ns for f in files]
+    r2 = run_batch(cfg, tmp_path / "run", num=3, workers=0, progress=False)
+    assert r2.computed == [2] and r2.skipped == [0, 1]
+    assert [f.stat().st_mtime_ns for f in files] == mtimes
+    assert len(list((tmp_path / "run").glob("sample_*.h5"))) == 3
+    r3 = run_batch(cfg, tmp_path / "run", num=3, workers=0, progress=False)
+    assert r3.computed == [] and r3.skipped == [0, 1, 2]
+    with pytest.raises(ResumeConflictError):
+        run_batch(_tiny_cfg(seed=6), tmp_path / "run", num=1, workers=0, progress=False)
+
+
+@pytest.mark.cloth
+@pytest.mark.slow
+def test_cli_parallel_workers_record_exploding_sample(tmp_path, capsys):
+    """Two worker processes; an exploding material is recorded, the batch survives."""
+    pytest.importorskip("bpy")
+    from graspsmith.cli.main import main
+
+    out = tmp_path / "cli"
+    rc = main(["cloth", "simulate", "--cloth", "towel", "--num", "2", "--seed", "1", "--out", str(out),
+               "--resolution", "8", "--workers", "2", "--no-progress"])
+    assert rc == 0
+    assert len(list(out.glob("sample_*.h5"))) == 2
+    assert "2 simulated, 0 failed" in capsys.readouterr().out
+    # an exploding material (huge bending stiffness, 1 substep at 10 fps), in workers
+    boom = CrumpleParams(settle_time=1.0, hold_time=0.2, lift_height_range=(0.4, 0.5),
+                         bending_range=(1e4, 1e4), base=ClothPhysics(quality=1, fps=10))
+    cfg = _tiny_cfg(seed=1, crumple=boom)
+    r = run_batch(cfg, tmp_path / "boom", num=2, workers=2, progress=False)
+    assert r.failed == [0, 1] and r.computed == []
+    fails = json.loads((tmp_path / "boom" / "failures.json").read_text())
+    assert [f["index"] for f in fails] == [0, 1]
+    assert all("diverged" in f["reason"] for f in fails)
+    # a rerun does not retry or duplicate recorded failures
+    r2 = run_batch(cfg, tmp_path / "boom", num=2, workers=2, progress=False)
+    assert r2.computed == [] and r2.failed == [] and r2.skipped == [0, 1]
