@@ -1,4 +1,4 @@
-"""`graspsmith cloth evaluate` (being written)."""
+"""``graspsmith cloth evaluate``: dual-arm grasp-and-stretch evaluation of a grasp method."""
 
 from __future__ import annotations
 
@@ -6,4 +6,62 @@ import argparse
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    return None
+    p = sub.add_parser(
+        "evaluate", help="grasp, lift and stretch stored cloth samples; coverage and grasp success",
+        description="For every stored sample in --data the method proposes two grasps; each is "
+                    "checked, the captured vertices are pinned, lifted and stretched in the "
+                    "cloth simulator, and coverage is measured. Writes metrics.json, "
+                    "trials.jsonl, trials/*.json|png and coverage.png into --out. Rerunning "
+                    "the same command resumes.",
+    )
+    p.add_argument("--method", choices=("random", "oracle"), required=True)
+    p.add_argument("--data", required=True, help="directory of sample_*.h5 (cloth simulate --out)")
+    p.add_argument("--out", required=True, help="report directory")
+    p.add_argument("--seed", type=int, default=0, help="seed of the method's randomness")
+    p.add_argument("--max-trials", type=int, default=None, help="evaluate at most this many samples")
+    p.add_argument("--engine", choices=("blender", "mujoco"), default="blender")
+    p.add_argument("--lift-height", type=float, default=1.1, help="gripper height after lifting [m]")
+    p.add_argument("--stretch-width", type=float, default=1.0,
+                   help="max gripper distance when pulling apart [m] (capped by the cloth's rest length x 1.05)")
+    p.add_argument("--settle-time", type=float, default=1.0, help="hold time after stretching [s]")
+    p.add_argument("--resolution", type=float, default=0.005, help="coverage raster pixel [m]")
+    p.add_argument("--render", type=int, default=10, help="draw the first N trials as PNG")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    import logging
+    import sys
+
+    from graspsmith.cloth.evaluate.methods import make_method
+    from graspsmith.cloth.evaluate.runner import EvalCfg, evaluate
+    from graspsmith.cloth.evaluate.samples import iter_samples, list_sample_files
+
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    cfg = EvalCfg(engine=args.engine, lift_height=args.lift_height,
+                  stretch_width=args.stretch_width, settle_time=args.settle_time,
+                  coverage_resolution=args.resolution, seed=args.seed,
+                  max_trials=args.max_trials, render=args.render)
+    total = len(list_sample_files(args.data))
+    if args.max_trials is not None:
+        total = min(total, args.max_trials)
+    progress = None
+    if not args.no_progress:
+        from tqdm import tqdm
+
+        def progress(it):
+            return tqdm(it, total=total, desc=f"cloth evaluate {args.method}", unit="trial")
+
+    rep = evaluate(make_method(args.method), iter_samples(args.data), cfg, out=args.out,
+                   progress=progress)
+    m = rep.metrics
+
+    def fmt(x):
+        return "n/a" if x is None else f"{x:.3f}"
+
+    print(f"{rep.out}: {m['n_trials']} trials ({rep.n_new} new), grasp success "
+          f"{fmt(m['grasp_success_rate'])}, coverage mean {fmt(m['coverage_mean'])} median "
+          f"{fmt(m['coverage_median'])}; {m['n_sample_errors']} unreadable samples, "
+          f"{m['n_sim_errors']} simulation failures, {m['n_errors']} other errors", file=sys.stdout)
+    return 0

@@ -35,8 +35,9 @@ class ParallelJawGripper:
         finger_thickness: extent of each finger along the closing axis [m].
         palm_thickness: depth of the palm block behind the fingers along -z [m]; 0 = no palm.
         tip_tolerance: a finger may press on cloth this far up from its tip without counting as
-            a collision, and cloth this far beyond the tips is still pinched [m] (cloth
-            compresses; the pads press it against the table or the layers below).
+            a collision, and cloth this far beyond the tips is still pinched [m]: a crumpled
+            pile is soft, the pads push it down against the table or the layers below. The
+            default 1 cm is a judgement; 5 mm roughly halves a random grasp's success rate.
         table_tolerance: how far below the table top a finger may reach before it counts as
             penetrating the table [m].
         pregrasp_distance: the approach starts this far back along -z from the grasp pose [m].
@@ -47,7 +48,7 @@ class ParallelJawGripper:
     finger_width: float = 0.02
     finger_thickness: float = 0.01
     palm_thickness: float = 0.02
-    tip_tolerance: float = 0.005
+    tip_tolerance: float = 0.01
     table_tolerance: float = 0.001
     pregrasp_distance: float = 0.10
 

@@ -1,0 +1,69 @@
+"""Aggregate metrics of a cloth evaluation (what ``metrics.json`` holds).
+
+Definitions (over the trials with ``status == "ok"``; the others are only counted):
+
+* ``grasp_success_rate``: successful grasps / attempted grasps (two per trial);
+* ``both_grasps_success_rate``: trials where both arms' grasps succeeded / trials;
+* ``coverage_*``: statistics of the per-trial coverage (after the stretch when both grasps
+  succeeded, else of the unstretched state, see :mod:`.runner`);
+* ``coverage_stretched_mean``: mean coverage over the stretched trials only;
+* ``coverage_before_mean``: mean coverage of the input states on the table.
+
+The same block is repeated per cloth type under ``per_cloth_type``.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Sequence
+
+import numpy as np
+
+
+def _stats(values: Sequence[float], prefix: str) -> dict:
+    a = np.asarray([v for v in values if v is not None], dtype=np.float64)
+    if len(a) == 0:
+        return {f"{prefix}_mean": None, f"{prefix}_median": None, f"{prefix}_std": None,
+                f"{prefix}_min": None, f"{prefix}_max": None}
+    return {f"{prefix}_mean": float(a.mean()), f"{prefix}_median": float(np.median(a)),
+            f"{prefix}_std": float(a.std()), f"{prefix}_min": float(a.min()),
+            f"{prefix}_max": float(a.max())}
+
+
+def _block(records: Sequence) -> dict:
+    ok = [r for r in records if r.status == "ok"]
+    arms = [s for r in ok for s in r.grasp_success]
+    both = [all(r.grasp_success) for r in ok if r.grasp_success]
+    stretched = [r.coverage for r in ok if r.stretched]
+    reasons = Counter(x for r in ok for x in r.grasp_reasons if x)
+    out = {
+        "n_trials": len(ok),
+        "n_records": len(records),
+        "n_sample_errors": sum(r.status == "sample_error" for r in records),
+        "n_sim_errors": sum(r.status == "sim_error" for r in records),
+        "n_errors": sum(r.status == "error" for r in records),
+        "grasp_success_rate": float(np.mean(arms)) if arms else None,
+        "both_grasps_success_rate": float(np.mean(both)) if both else None,
+        "n_stretched": len(stretched),
+        "grasp_failure_reasons": dict(sorted(reasons.items())),
+        "coverage_stretched_mean": float(np.mean(stretched)) if stretched else None,
+        "seconds_per_trial_mean": float(np.mean([r.wall_time for r in ok])) if ok else None,
+    }
+    out.update(_stats([r.coverage for r in ok], "coverage"))
+    out["coverage_before_mean"] = _stats([r.coverage_before for r in ok], "c")["c_mean"]
+    return out
+
+
+def compute_metrics(records: Sequence) -> dict:
+    """Metrics of a list of :class:`~.runner.TrialRecord` (module docstring).
+
+    Returns:
+        dict with the overall block and ``per_cloth_type: {type: block}``.
+    """
+    out = _block(records)
+    types = sorted({r.cloth_type for r in records if r.cloth_type})
+    out["per_cloth_type"] = {t: _block([r for r in records if r.cloth_type == t]) for t in types}
+    return out
+
+
+__all__ = ["compute_metrics"]

@@ -1,0 +1,55 @@
+"""Reading stored cloth samples (``graspsmith cloth simulate`` output) for evaluation.
+
+A data directory holds ``sample_XXXXXX.h5`` files (:mod:`graspsmith.cloth.sample_format`),
+directly or in sub-directories (e.g. one per cloth type). Each becomes one
+:class:`~.runner.EvalSample` whose id is its path relative to the data directory without
+the suffix (``towel/sample_000003``). A file that cannot be read becomes a sample with
+``state = None`` and the reason, so the evaluation records it and goes on. Only crumpled
+(on-table) samples are evaluated: the dual-arm unfolding starts from the table; a hanging
+sample is recorded as not evaluable.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+from graspsmith.cloth.evaluate.runner import EvalSample
+from graspsmith.errors import GraspsmithError, StoreError
+
+
+def list_sample_files(data_dir: str | Path) -> list[Path]:
+    """Sorted ``sample_*.h5`` files under ``data_dir`` (recursive).
+
+    Raises:
+        StoreError: the directory does not exist or holds no sample file.
+    """
+    d = Path(data_dir)
+    if not d.is_dir():
+        raise StoreError(f"--data {str(d)!r} is not a directory")
+    files = sorted(p for p in d.rglob("sample_*.h5") if not p.name.startswith(".tmp-"))
+    if not files:
+        raise StoreError(f"--data {str(d)!r} holds no sample_*.h5 files")
+    return files
+
+
+def iter_samples(data_dir: str | Path) -> Iterator[EvalSample]:
+    """Yield one :class:`EvalSample` per sample file (module docstring)."""
+    from graspsmith.cloth.sample_format import read_sample
+
+    root = Path(data_dir)
+    for p in list_sample_files(root):
+        sid = str(p.relative_to(root).with_suffix(""))
+        try:
+            s = read_sample(p)
+        except (GraspsmithError, OSError) as exc:
+            yield EvalSample(sample_id=sid, state=None, error=f"{type(exc).__name__}: {exc}")
+            continue
+        if s.state_kind != "crumpled":
+            yield EvalSample(sample_id=sid, state=None,
+                             error=f"state_kind {s.state_kind!r} is not evaluated (needs 'crumpled')")
+            continue
+        yield EvalSample(sample_id=sid, state=s.state, camera=s.point_cloud.camera)
+
+
+__all__ = ["iter_samples", "list_sample_files"]
