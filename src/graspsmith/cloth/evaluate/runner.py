@@ -46,7 +46,7 @@ from graspsmith.cloth.evaluate.methods import GraspMethod
 from graspsmith.cloth.evaluate.metrics import compute_metrics
 from graspsmith.cloth.types import ClothState
 from graspsmith.data.atomic import atomic_write_bytes, atomic_write_json, prepare_run_dir
-from graspsmith.errors import ConfigError, GraspsmithError, SimulationError
+from graspsmith.errors import ConfigError, DependencyMissingError, GraspsmithError, SimulationError
 
 log = logging.getLogger(__name__)
 RUN_KIND = "cloth.evaluate"
@@ -88,6 +88,8 @@ class EvalCfg:
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise ConfigError(f"EvalCfg.{name} must be > 0, got {v!r}")
+        if self.engine not in ("blender", "mujoco"):
+            raise ConfigError(f"EvalCfg.engine must be 'blender' or 'mujoco', got {self.engine!r}")
         if not (0 <= self.max_tension_strain < 1):
             raise ConfigError(f"EvalCfg.max_tension_strain must be in [0, 1), got {self.max_tension_strain!r}")
         if self.lift_height <= self.table_z:
@@ -207,7 +209,14 @@ class LazyEngine:
         if self._engine is None:
             from graspsmith.cloth.simulate import get_engine
 
-            self._engine = get_engine(self.name)
+            try:
+                self._engine = get_engine(self.name)
+            except ImportError as exc:
+                if isinstance(exc, GraspsmithError):
+                    raise
+                raise DependencyMissingError(
+                    f"cloth engine {self.name!r} is not available ({exc}); "
+                    "install the [cloth] extra or choose another --engine") from exc
         return self._engine
 
     def version(self) -> str:
@@ -293,6 +302,8 @@ def run_trial(method: GraspMethod, sample: EvalSample, cfg: EvalCfg, engine=None
                           gripper_positions=np.asarray(gpos).tolist(),
                           wall_time=time.perf_counter() - t0, **common, **base)
         return TrialOutcome(rec, st, prop, checks, np.asarray(res.vertices))
+    except DependencyMissingError:
+        raise  # no simulator: the whole evaluation is meaningless, stop
     except SimulationError as exc:
         rec = TrialRecord(status="sim_error", reason=f"SimulationError: {exc}",
                           wall_time=time.perf_counter() - t0, **base)
