@@ -1,0 +1,366 @@
+"""``HandModel``: one robot hand for grasp synthesis (FK, couplings, contact candidates,
+collision spheres, surface points, palm frame) plus its link to MuJoCo.
+
+Frames: the hand root body gets a free pose (translation ``(B, 3)`` [m], rotation
+``(B, 3, 3)``) in the object/world frame; every link-frame quantity is mapped through the
+batched FK. Joint values are radians (hinge) or metres (slide).
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import torch
+
+from graspsmith.errors import HandModelError, ShapeError
+from graspsmith.hands.coupling import JointCoupling, build_coupling
+from graspsmith.hands.kinematics import HandFK, KinematicTree
+from graspsmith.hands.link_geometry import (
+    LinkGeometry,
+    build_link_geometry,
+    fit_spheres,
+    sample_candidates,
+    sample_surface_points,
+)
+from graspsmith.hands.mjcf import ModelSource, build_hand_mjspec, place_root, resolve_model_file
+from graspsmith.hands.spec import GRASP_TYPES, HandSpec
+from graspsmith.tensor_cfg import TensorCfg
+
+log = logging.getLogger(__name__)
+
+
+class HandModel:
+    """A hand built from a :class:`HandSpec` (see ``load_hand``).
+
+    Attributes:
+        spec: the validated metadata.
+        name: hand name.
+        joint_names: (D,) independent joint names, the order of ``q``.
+        all_joint_names: (J,) every joint of the reduced MuJoCo model (qpos order).
+        link_names: (L,) link (body) names, root first.
+        lower, upper: (D,) joint limits [rad or m] (narrowed so coupled joints stay in range).
+        default_q, open_q: (D,) default and open configurations.
+        model_path: the original MJCF/URDF file.
+        source: ``{"package", "version", "file"}``.
+        mj_model: compiled reduced MuJoCo model (root at the origin, no free joint).
+    """
+
+    def __init__(self, spec: HandSpec, tensor_cfg: TensorCfg | None = None) -> None:
+        self.spec = spec
+        self.cfg = tensor_cfg or TensorCfg()
+        self._source: ModelSource = resolve_model_file(spec)
+        self.mj_model = self._compile()
+        m = self.mj_model
+        self.all_joint_names = [m.joint(j).name for j in range(m.njnt)]
+        root_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, spec.root_body)
+        self.tree = KinematicTree(m, root_id, self.cfg)
+        self.link_names = list(self.tree.link_names)
+        self.coupling: JointCoupling = build_coupling(m, spec)
+        self.joint_names = [self.all_joint_names[j] for j in self.coupling.independent]
+        kw = self.cfg.kw
+        self.lower = torch.tensor(self.coupling.lower, **kw)
+        self.upper = torch.tensor(self.coupling.upper, **kw)
+        self._qpos0 = np.asarray(m.qpos0, dtype=np.float64)
+        self._validate_names()
+        base = np.clip(self._qpos0[self.coupling.independent], self.coupling.lower, self.coupling.upper)
+        self.default_q = torch.tensor(self._values(base, spec.default_q, "default_q"), **kw)
+        self.open_q = torch.tensor(self._values(base, spec.open_q, "open_q"), **kw)
+        self._build_geometry()
+
+    # ------------------------------------------------------------------ construction
+    def _compile(self) -> mujoco.MjModel:
+        ms = build_hand_mjspec(self.spec, self._source)
+        try:
+            return ms.compile()
+        except Exception as exc:
+            raise HandModelError(f"{self._source.file}: hand model does not compile: {exc}") from exc
+
+    def mujoco_spec(self, translation: np.ndarray | None = None,
+                    rotation: np.ndarray | None = None) -> mujoco.MjSpec:
+        """A fresh ``MjSpec`` of the reduced hand, root placed at the given pose.
+
+        Its compiled ``qpos`` layout is that of :meth:`to_mujoco_qpos`. The integrator is
+        ``implicitfast``.
+
+        Args:
+            translation: (3,) root position in the world [m] (default origin).
+            rotation: (3, 3) root orientation (default identity).
+        """
+        ms = build_hand_mjspec(self.spec, self._source)
+        if translation is not None or rotation is not None:
+            place_root(ms, self.spec.root_body,
+                       np.eye(3) if rotation is None else np.asarray(rotation, dtype=float),
+                       np.zeros(3) if translation is None else np.asarray(translation, dtype=float))
+        return ms
+
+    def _validate_names(self) -> None:
+        s, where = self.spec, self.spec.yaml_path
+        links = set(self.link_names)
+        for ln, _ in s.contact_links:
+            if ln not in links:
+                raise HandModelError(f"{where}: field 'contact_links': no link {ln!r}; links: {self.link_names}")
+        if s.palm_link not in links:
+            raise HandModelError(f"{where}: field 'palm.link': no link {s.palm_link!r}; links: {self.link_names}")
+        for finger, joints in s.fingers:
+            for j in joints:
+                if j not in self.all_joint_names:
+                    raise HandModelError(
+                        f"{where}: field 'fingers.{finger}': no joint {j!r}; joints: {self.all_joint_names}"
+                    )
+
+    def _values(self, base: np.ndarray, given: tuple[tuple[str, float], ...], fld: str) -> np.ndarray:
+        out = base.copy()
+        for name, v in given:
+            if name not in self.joint_names:
+                raise HandModelError(
+                    f"{self.spec.yaml_path}: field '{fld}.{name}': not an independent joint; "
+                    f"independent joints: {self.joint_names}"
+                )
+            k = self.joint_names.index(name)
+            if not self.coupling.lower[k] - 1e-9 <= v <= self.coupling.upper[k] + 1e-9:
+                raise HandModelError(
+                    f"{self.spec.yaml_path}: field '{fld}.{name}': {v} outside the limits "
+                    f"[{self.coupling.lower[k]:.4f}, {self.coupling.upper[k]:.4f}]"
+                )
+            out[k] = v
+        return out
+
+    def _build_geometry(self) -> None:
+        s, m, kw = self.spec, self.mj_model, self.cfg.kw
+        geo: dict[int, LinkGeometry] = {}
+        for i, b in enumerate(self.tree.body_ids):
+            g = build_link_geometry(m, b, s.geom_source, seed=s.seed + 1000 * i)
+            if g is not None:
+                geo[i] = g
+        self._link_geometry = geo
+        # contact candidates
+        c_link, c_pts, c_nrm = [], [], []
+        for ln, n in s.contact_links:
+            i = self.link_names.index(ln)
+            if i not in geo:
+                raise HandModelError(
+                    f"{s.yaml_path}: field 'contact_links.{ln}': the link has no {s.geom_source} geoms"
+                )
+            p, nr = sample_candidates(geo[i], n, seed=s.seed + i)
+            c_link += [i] * len(p)
+            c_pts.append(p)
+            c_nrm.append(nr)
+        self._cand_link = torch.tensor(c_link, dtype=torch.long, device=kw["device"])
+        self._cand_local = torch.tensor(np.concatenate(c_pts), **kw)
+        self._cand_nrm_local = torch.tensor(np.concatenate(c_nrm), **kw)
+        # spheres + surface points
+        s_link, s_c, s_r, q_link, q_p = [], [], [], [], []
+        for i, g in geo.items():
+            c, r = fit_spheres(g, s.spheres_per_link, seed=s.seed + 7 * i + 1)
+            s_link += [i] * len(c)
+            s_c.append(c)
+            s_r.append(r)
+            p = sample_surface_points(g, s.surface_points_per_link, seed=s.seed + 11 * i + 2)
+            q_link += [i] * len(p)
+            q_p.append(p)
+        self._sph_link = torch.tensor(s_link, dtype=torch.long, device=kw["device"])
+        self._sph_local = torch.tensor(np.concatenate(s_c), **kw)
+        self._sph_radius = torch.tensor(np.concatenate(s_r), **kw)
+        self._surf_link = torch.tensor(q_link, dtype=torch.long, device=kw["device"])
+        self._surf_local = torch.tensor(np.concatenate(q_p), **kw)
+        self.self_collision_pairs = self._self_pairs()
+
+    def _self_pairs(self) -> torch.Tensor:
+        link = self._sph_link.cpu().numpy()
+        parent = self.tree.parent
+        rad = self._sph_radius.detach().cpu().numpy().astype(np.float64)
+        S = len(link)
+        ii, jj = np.triu_indices(S, k=1)
+        la, lb = link[ii], link[jj]
+        adjacent = (la == lb) | (np.asarray(parent)[la] == lb) | (np.asarray(parent)[lb] == la)
+        keep = ~adjacent
+        for q in (self.default_q, self.open_q):
+            c = self.collision_spheres(self.forward_kinematics(
+                self.lower.new_zeros(1, 3), torch.eye(3, **self.cfg.kw)[None], q[None]))[0][0]
+            c = c.detach().cpu().numpy().astype(np.float64)
+            dist = np.linalg.norm(c[ii] - c[jj], axis=1)
+            keep &= dist > rad[ii] + rad[jj]
+        return torch.tensor(np.stack([ii[keep], jj[keep]], axis=1), dtype=torch.long,
+                            device=self.cfg.kw["device"]).reshape(-1, 2)
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    @property
+    def n_dof(self) -> int:
+        return len(self.joint_names)
+
+    @property
+    def n_links(self) -> int:
+        return len(self.link_names)
+
+    @property
+    def n_candidates(self) -> int:
+        return int(self._cand_link.shape[0])
+
+    @property
+    def n_spheres(self) -> int:
+        return int(self._sph_link.shape[0])
+
+    @property
+    def model_path(self) -> Path:
+        return self._source.file
+
+    @property
+    def source(self) -> dict:
+        return self._source.as_dict()
+
+    @property
+    def candidate_links(self) -> torch.Tensor:
+        """(M,) long link index of each contact candidate."""
+        return self._cand_link
+
+    @property
+    def sphere_links(self) -> torch.Tensor:
+        """(S,) long link index of each collision sphere."""
+        return self._sph_link
+
+    @property
+    def sphere_radii(self) -> torch.Tensor:
+        """(S,) sphere radii [m]."""
+        return self._sph_radius
+
+    @property
+    def link_geometry(self) -> dict[int, LinkGeometry]:
+        """Link index -> sampled convex geometry (numpy, link frame)."""
+        return self._link_geometry
+
+    # ------------------------------------------------------------------ kinematics
+    def _check_q(self, q: torch.Tensor) -> None:
+        if q.ndim != 2 or q.shape[1] != self.n_dof:
+            raise ShapeError(f"{self.name}: q must have shape (B, {self.n_dof}), got {tuple(q.shape)}")
+
+    def full_joints(self, q: torch.Tensor) -> torch.Tensor:
+        """(B, D) independent joints -> (B, J) all joints (couplings applied) [rad or m]."""
+        self._check_q(q)
+        return self.coupling.full(q)
+
+    def forward_kinematics(self, translation: torch.Tensor, rotation: torch.Tensor,
+                           q: torch.Tensor) -> HandFK:
+        """Batched FK.
+
+        Args:
+            translation: (B, 3) root position, object/world frame [m].
+            rotation: (B, 3, 3) root orientation, object/world frame.
+            q: (B, D) independent joint values [rad or m].
+        Returns:
+            :class:`HandFK`: ``link_rot`` (B, L, 3, 3), ``link_pos`` (B, L, 3) [m].
+        """
+        self._check_q(q)
+        return self.tree.forward(translation, rotation, self.coupling.full(q))
+
+    def contact_candidates(self, fk: HandFK) -> tuple[torch.Tensor, torch.Tensor]:
+        """Contact candidates in the world.
+
+        Returns:
+            points (B, M, 3) [m] and outward unit normals (B, M, 3), object/world frame.
+        """
+        return fk.to_world(self._cand_link, self._cand_local), fk.rotate(self._cand_link, self._cand_nrm_local)
+
+    def candidate_mask(self, grasp_type: str) -> torch.Tensor:
+        """(M,) bool: candidates allowed for ``grasp_type`` (power|precision|pinch)."""
+        links = {self.link_names.index(x) for x in self.spec.grasp_links(grasp_type)}
+        return torch.tensor([int(i) in links for i in self._cand_link.tolist()], dtype=torch.bool,
+                            device=self._cand_link.device)
+
+    def finger_links(self) -> dict[str, list[str]]:
+        """Finger -> links moved by its joints (the joints' bodies and their subtrees)."""
+        m = self.mj_model
+        out: dict[str, list[str]] = {}
+        for finger, joints in self.spec.fingers:
+            owner = {self.link_names.index(m.body(int(m.jnt_bodyid[self.all_joint_names.index(j)])).name)
+                     for j in joints}
+            moved = set()
+            for i in range(self.n_links):
+                k = i
+                while k >= 0:
+                    if k in owner:
+                        moved.add(i)
+                        break
+                    k = self.tree.parent[k]
+            out[finger] = [self.link_names[i] for i in sorted(moved)]
+        return out
+
+    def frozen_joint_mask(self, grasp_type: str) -> torch.Tensor:
+        """(D,) bool: independent joints of fingers that supply no contacts for ``grasp_type``.
+
+        Those joints are meant to be held at :attr:`open_q`.
+        """
+        if grasp_type not in GRASP_TYPES:
+            raise HandModelError(f"unknown grasp type {grasp_type!r}; known: {list(GRASP_TYPES)}")
+        allowed = set(self.spec.grasp_links(grasp_type))
+        fl = self.finger_links()
+        frozen = set()
+        for finger, joints in self.spec.fingers:
+            if not allowed & set(fl[finger]):
+                frozen.update(joints)
+        return torch.tensor([j in frozen for j in self.joint_names], dtype=torch.bool,
+                            device=self.lower.device)
+
+    def collision_spheres(self, fk: HandFK) -> tuple[torch.Tensor, torch.Tensor]:
+        """Sphere centres (B, S, 3) [m] in the world and radii (S,) [m]."""
+        return fk.to_world(self._sph_link, self._sph_local), self._sph_radius
+
+    def surface_points(self, fk: HandFK) -> torch.Tensor:
+        """Hand surface samples (B, Q, 3) [m] in the world (for hand->object penetration)."""
+        return fk.to_world(self._surf_link, self._surf_local)
+
+    def palm_frame(self, fk: HandFK) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Palm point (B, 3) [m], unit palm normal (B, 3), unit up axis (B, 3) orthogonal to it."""
+        i = self.link_names.index(self.spec.palm_link)
+        R, p = fk.link_rot[:, i], fk.link_pos[:, i]
+        kw = {"dtype": R.dtype, "device": R.device}
+        o = torch.tensor(self.spec.palm_origin, **kw)
+        a = torch.nn.functional.normalize(torch.tensor(self.spec.palm_approach, **kw), dim=0)
+        u = torch.tensor(self.spec.palm_up, **kw)
+        u = torch.nn.functional.normalize(u - (u @ a) * a, dim=0)
+        return p + R @ o, R @ a, R @ u
+
+    # ------------------------------------------------------------------ MuJoCo
+    def to_mujoco_qpos(self, q: torch.Tensor | np.ndarray) -> np.ndarray:
+        """Full MuJoCo ``qpos`` of the reduced hand model (:meth:`mujoco_spec`).
+
+        Args:
+            q: (B, D) independent joints [rad or m].
+        Returns:
+            (B, nq) float64 numpy array, couplings applied.
+        """
+        qt = torch.as_tensor(np.asarray(q.detach().cpu() if isinstance(q, torch.Tensor) else q),
+                             dtype=torch.float64)
+        if qt.ndim == 1:
+            qt = qt[None]
+        self._check_q(qt)
+        full = self.coupling.full(qt).numpy()
+        out = np.tile(self._qpos0, (full.shape[0], 1))
+        adr = [int(self.mj_model.jnt_qposadr[j]) for j in range(self.mj_model.njnt)]
+        out[:, adr] = full
+        return out
+
+    def summary(self) -> dict:
+        """A JSON-able description (for ``graspsmith hands``)."""
+        return {
+            "name": self.name,
+            "dof": self.n_dof,
+            "joints_in_file": len(mujoco.MjSpec.from_file(str(self.model_path)).joints),
+            "joints_reduced": self.mj_model.njnt,
+            "links": self.n_links,
+            "contact_candidates": self.n_candidates,
+            "spheres": self.n_spheres,
+            "self_collision_pairs": int(self.self_collision_pairs.shape[0]),
+            "surface_points": int(self._surf_link.shape[0]),
+            "source": self.source,
+            "spec": str(self.spec.yaml_path),
+        }
+
+
+__all__ = ["HandModel"]
