@@ -35,6 +35,19 @@ def engine():
     return get_engine("blender")
 
 
+# every engine runs the same physical checks; Blender needs the [cloth] extra, MuJoCo is
+# ~10x slower (so its run is marked slow)
+ENGINE_PARAMS = [pytest.param("blender", marks=pytest.mark.cloth),
+                 pytest.param("mujoco", marks=pytest.mark.slow)]
+
+
+@pytest.fixture(scope="module", params=ENGINE_PARAMS)
+def any_engine(request):
+    if request.param == "blender":
+        pytest.importorskip("bpy")
+    return get_engine(request.param)
+
+
 @pytest.fixture(scope="module")
 def towel12():
     return make_cloth("towel", resolution=12)
@@ -51,8 +64,8 @@ def test_flat_area_projection_helper_is_exact_on_flat_towel(towel12):
     np.testing.assert_allclose(projected_area(towel12.rest_vertices, towel12.faces, 2), 0.49, rtol=0.03)
 
 
-@pytest.mark.cloth
-def test_crumple_rests_on_table_and_is_crumpled(engine, towel12):
+def test_crumple_rests_on_table_and_is_crumpled(any_engine, towel12):
+    engine = any_engine
     s = engine.crumple(towel12, CrumpleParams(), seed=3)
     v = s.vertices
     assert np.isfinite(v).all()
@@ -64,13 +77,21 @@ def test_crumple_rests_on_table_and_is_crumpled(engine, towel12):
     p = CrumpleParams()
     assert p.lift_height_range[0] <= s.info["lift_height"] <= p.lift_height_range[1]
     assert p.mass_range[0] <= s.info["physics"]["mass"] <= p.mass_range[1]
-    # same seed, same state (Blender is deterministic given the scene reset)
-    s2 = engine.crumple(towel12, CrumpleParams(), seed=3)
-    np.testing.assert_allclose(s2.vertices, v, atol=1e-6)
+    assert s.info["engine"] == engine.version()
 
 
 @pytest.mark.cloth
-def test_hang_holds_vertex_at_height_with_cloth_below(engine, towel12):
+def test_blender_crumple_is_deterministic(engine, towel12):
+    # same seed, same state (the scene is reset for every simulation)
+    p = CrumpleParams(settle_time=1.0)
+    s1, s2 = engine.crumple(towel12, p, seed=4), engine.crumple(towel12, p, seed=4)
+    np.testing.assert_allclose(s2.vertices, s1.vertices, atol=1e-6)
+    s3 = engine.crumple(towel12, p, seed=5)
+    assert np.abs(s3.vertices - s1.vertices).max() > 0.01
+
+
+def test_hang_holds_vertex_at_height_with_cloth_below(any_engine, towel12):
+    engine = any_engine
     vid = int(towel12.clusters["C2"][0])
     s = engine.hang(towel12, vid, height=0.9, seed=1, settle_time=2.0)
     v = s.vertices
@@ -83,8 +104,8 @@ def test_hang_holds_vertex_at_height_with_cloth_below(engine, towel12):
     assert projected_area(v, towel12.faces, axis=2) < 0.5 * towel12.flat_area
 
 
-@pytest.mark.cloth
-def test_grasp_lift_stretch_two_adjacent_corners_spreads_flat_towel(engine, towel12):
+def test_grasp_lift_stretch_two_adjacent_corners_spreads_flat_towel(any_engine, towel12):
+    engine = any_engine
     flat = towel12.rest_vertices.copy()
     flat[:, 2] = 0.005
     state = ClothState(asset=towel12, vertices=flat)
@@ -109,8 +130,8 @@ def test_grasp_lift_stretch_two_adjacent_corners_spreads_flat_towel(engine, towe
     assert v[:, 2].min() > 0.1
 
 
-@pytest.mark.cloth
-def test_grasp_lift_stretch_reports_explosion_instead_of_raising(engine, towel12):
+def test_grasp_lift_stretch_reports_explosion_instead_of_raising(any_engine, towel12):
+    engine = any_engine
     broken = ClothState(asset=towel12, vertices=towel12.rest_vertices * 20.0)  # 7 m wide
     pins = [towel12.clusters["C1"], towel12.clusters["C3"]]
     grip = np.stack([broken.vertices[p].mean(axis=0) for p in pins])
