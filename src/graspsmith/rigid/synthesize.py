@@ -132,7 +132,7 @@ class GraspSynthesizer:
             translation=_np(pose.translation),
             quaternion_wxyz=_np(matrix_to_quat(pose.rotation)),
             joint_values=_np(q),
-            mujoco_joint_names=tuple(hand.mujoco_joint_names),
+            mujoco_joint_names=tuple(hand.all_joint_names),
             mujoco_qpos=np.asarray(hand.to_mujoco_qpos(q), dtype=np.float64),
             contact_points=_np(terms.contact_points),
             contact_normals=_np(terms.contact_normals),
