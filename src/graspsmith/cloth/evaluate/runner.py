@@ -142,6 +142,7 @@ class TrialRecord:
         plane_normal: normal of the plane coverage was measured on.
         proposal: the two poses (position, rotation).
         wall_time: seconds spent on the trial.
+        sim_time: of which in the engine's lift-and-stretch [s] (0 when not lifted).
     """
 
     sample_id: str
@@ -161,6 +162,7 @@ class TrialRecord:
     proposal: dict | None = None
     gripper_positions: list | None = None
     wall_time: float = 0.0
+    sim_time: float = 0.0
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -285,10 +287,12 @@ def run_trial(method: GraspMethod, sample: EvalSample, cfg: EvalCfg, engine=None
         if engine is None:
             engine = LazyEngine(cfg.engine)
         grip = np.stack([p.position for p in prop.poses])
+        t_sim = time.perf_counter()
         res = engine.grasp_lift_stretch(st, pins=pins, grip_positions=grip,
                                         lift_height=cfg.lift_height, stretch_width=cfg.stretch_width,
                                         settle_time=cfg.settle_time,
                                         max_tension_strain=cfg.max_tension_strain)
+        common["sim_time"] = time.perf_counter() - t_sim
         if not res.ok:
             rec = TrialRecord(status="sim_error", reason=res.reason or "simulation failed",
                               wall_time=time.perf_counter() - t0, **common, **base)
