@@ -172,14 +172,18 @@ def repair_mesh(mesh: trimesh.Trimesh, source: str = "<mesh>") -> RepairedMesh:
         filled = len(m.faces) - n_before
 
     normals_before = m.face_normals.copy()
-    trimesh.repair.fix_normals(m, multibody=True)
+    with np.errstate(invalid="ignore", divide="ignore"):  # flat bodies: volume 0 inside trimesh
+        trimesh.repair.fix_normals(m, multibody=True)
     winding_fixed = bool(
         len(normals_before) == len(m.face_normals)
         and (np.einsum("ij,ij->i", normals_before, m.face_normals) < 0).any()
     )
     watertight = bool(m.is_watertight and m.is_winding_consistent)
-    if watertight and abs(float(m.volume)) <= MIN_AREA_REL * diag**3:
-        raise MeshError(f"{source!r}: zero volume (closed mesh with volume {float(m.volume):.3g})")
+    if watertight:
+        tri = m.triangles
+        volume = float(np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6.0)
+        if abs(volume) <= MIN_AREA_REL * diag**3:
+            raise MeshError(f"{source!r}: zero volume (closed mesh with volume {volume:.3g})")
     if not watertight:
         _log.info(
             "%s: mesh stays open after repair (%d boundary edges); using winding-number sign",
@@ -220,10 +224,12 @@ def simplify_mesh(mesh: trimesh.Trimesh, target_faces: int) -> trimesh.Trimesh:
         raise DependencyMissingError(
             "mesh simplification needs 'fast-simplification' (pip install fast-simplification)"
         ) from exc
-    ratio = 1.0 - target_faces / len(mesh.faces)
+    welded = trimesh.Trimesh(np.asarray(mesh.vertices), np.asarray(mesh.faces), process=False)
+    welded.merge_vertices()  # a triangle soup (e.g. STL) cannot be decimated
+    ratio = 1.0 - target_faces / len(welded.faces)
     v, f = fast_simplification.simplify(
-        np.asarray(mesh.vertices, np.float32),
-        np.asarray(mesh.faces, np.int32),
+        np.asarray(welded.vertices, np.float32),
+        np.asarray(welded.faces, np.int32),
         target_reduction=ratio,
     )
     return trimesh.Trimesh(

@@ -5,11 +5,12 @@ Two evaluators, chosen by measurement (``benchmarks/bench_sdf.py``, ``docs/bench
 * :class:`MeshSdf` -- the *exact* distance to the triangle surface. NVIDIA Warp's BVH
   (``warp-lang``, runs on CPU and CUDA) finds the closest face and the inside/outside sign
   in float32; the closest point on that face is then recomputed in torch in the query's
-  dtype (float32 or float64), so distances are exact to the query precision. The sign
-  comes from the angle-weighted pseudo-normal for watertight meshes and from the
-  generalized (fast) winding number for open ones; for a point whose closest point lies
-  inside a face and that is close to the surface, the sign is the side of that face's
-  plane, which is exact and does not suffer from float32. Gradients are analytic
+  dtype (float32 or float64), so distances are exact to the query precision. For
+  watertight meshes the sign is computed in torch from the angle-weighted pseudo-normal
+  of the closest feature (face, edge or vertex; Baerentzen & Aanaes 2005), which is exact
+  for any closest feature, even on the medial axis. Open meshes use Warp's generalized
+  (fast) winding number, except within ``SdfCfg.sign_band`` of the surface where the
+  pseudo-normal is used as well. Gradients are analytic
   (a custom :class:`torch.autograd.Function`): ``d distance / d points = sign * (p - c) / |p - c|``,
   the unit outward direction, with the face normal where ``|p - c| = 0``.
 * :class:`SdfGrid` -- a dense grid of exact signed distances sampled once per object and
@@ -63,8 +64,8 @@ class SdfCfg:
             angle-weighted vertex normals at the closest point (continuous; better on
             finely tessellated curved meshes, wrong near sharp box edges).
         sign_band: relative band (fraction of the mesh's bounding-box diagonal) within
-            which an open mesh takes the sign from the closest face's plane when the closest
-            point is inside that face; outside it the winding number decides.
+            which an open mesh takes the sign from the pseudo-normal of the closest feature;
+            beyond it the winding number decides.
         winding_accuracy: Warp's fast-winding-number accuracy (dipole expansion factor
             beta; larger is more accurate and slower).
         refine_float64: for float64 queries, re-pick the closest face among the faces that
@@ -150,20 +151,19 @@ def _warp() -> tuple[Any, Any, Any]:
     wp.init()
 
     @wp.kernel
-    def query_pseudonormal(
+    def query_nosign(
         mesh: wp.uint64,
         pts: wp.array(dtype=wp.vec3),
         face: wp.array(dtype=wp.int32),
         sign: wp.array(dtype=wp.float32),
     ):
         i = wp.tid()
-        r = wp.mesh_query_point_sign_normal(mesh, pts[i], 1.0e10)
+        r = wp.mesh_query_point_no_sign(mesh, pts[i], 1.0e10)
         if r.result:
             face[i] = r.face
-            sign[i] = r.sign
         else:
             face[i] = -1
-            sign[i] = 1.0
+        sign[i] = 1.0
 
     @wp.kernel
     def query_winding(
@@ -182,27 +182,28 @@ def _warp() -> tuple[Any, Any, Any]:
             face[i] = -1
             sign[i] = 1.0
 
-    return wp, query_pseudonormal, query_winding
+    return wp, query_nosign, query_winding
 
 
 # --------------------------------------------------------------------------------------
 # exact closest point on triangles (Ericson, Real-Time Collision Detection, 5.1.5)
 # --------------------------------------------------------------------------------------
-def closest_point_on_triangles(
+def _closest_weights(
     p: torch.Tensor, a: torch.Tensor, b: torch.Tensor, c: torch.Tensor
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """Closest point on each triangle to each point (no autograd intended).
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Ericson's closest point on triangles in structure-of-arrays layout.
 
     Args:
-        p, a, b, c: (M, 3) float: query points and the triangles' corners [m].
+        p, a, b, c: (3, M) float, rows x, y, z (contiguous rows are much faster in torch
+            than reductions over a trailing dimension of size 3).
 
     Returns:
-        ``(closest (M, 3), interior (M,) bool)``; ``interior`` is True where the closest point
-        lies strictly inside the triangle (not on an edge or vertex).
+        ``(wb (M,), wc (M,), region (M,) int64)``: the closest point is
+        ``a + wb * (b - a) + wc * (c - a)``; region as in :func:`closest_point_on_triangles`.
     """
 
     def dot(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
-        return (x * y).sum(-1)
+        return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]
 
     ab, ac, ap = b - a, c - a, p - a
     d1, d2 = dot(ab, ap), dot(ac, ap)
@@ -222,21 +223,44 @@ def closest_point_on_triangles(
     in_ac = (vb <= 0) & (d2 >= 0) & (d6 <= 0)
     in_bc = (va <= 0) & ((d4 - d3) >= 0) & ((d5 - d6) >= 0)
 
+    zero, one = torch.zeros_like(d1), torch.ones_like(d1)
     denom = (va + vb + vc).clamp_min(tiny)
-    v = (vb / denom).unsqueeze(-1)
-    w = (vc / denom).unsqueeze(-1)
-    out = a + ab * v + ac * w  # interior
-    t_bc = ((d4 - d3) / ((d4 - d3) + (d5 - d6)).clamp_min(tiny)).unsqueeze(-1)
-    out = torch.where(in_bc.unsqueeze(-1), b + (c - b) * t_bc, out)
-    t_ac = (d2 / (d2 - d6).clamp_min(tiny)).unsqueeze(-1)
-    out = torch.where(in_ac.unsqueeze(-1), a + ac * t_ac, out)
-    out = torch.where(in_c.unsqueeze(-1), c, out)
-    t_ab = (d1 / (d1 - d3).clamp_min(tiny)).unsqueeze(-1)
-    out = torch.where(in_ab.unsqueeze(-1), a + ab * t_ab, out)
-    out = torch.where(in_b.unsqueeze(-1), b, out)
-    out = torch.where(in_a.unsqueeze(-1), a, out)
-    interior = ~(in_a | in_b | in_ab | in_c | in_ac | in_bc)
-    return out, interior
+    wb, wc = vb / denom, vc / denom  # interior
+    t_bc = (d4 - d3) / ((d4 - d3) + (d5 - d6)).clamp_min(tiny)
+    wb, wc = torch.where(in_bc, 1.0 - t_bc, wb), torch.where(in_bc, t_bc, wc)
+    t_ac = d2 / (d2 - d6).clamp_min(tiny)
+    wb, wc = torch.where(in_ac, zero, wb), torch.where(in_ac, t_ac, wc)
+    wb, wc = torch.where(in_c, zero, wb), torch.where(in_c, one, wc)
+    t_ab = d1 / (d1 - d3).clamp_min(tiny)
+    wb, wc = torch.where(in_ab, t_ab, wb), torch.where(in_ab, zero, wc)
+    wb, wc = torch.where(in_b, one, wb), torch.where(in_b, zero, wc)
+    wb, wc = torch.where(in_a, zero, wb), torch.where(in_a, zero, wc)
+    region = torch.zeros(d1.shape, dtype=torch.long, device=p.device)
+    for code, mask in ((5, in_bc), (6, in_ac), (3, in_c), (4, in_ab), (2, in_b), (1, in_a)):
+        region = torch.where(mask, code, region)
+    return wb, wc, region
+
+
+def closest_point_on_triangles(
+    p: torch.Tensor, a: torch.Tensor, b: torch.Tensor, c: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Closest point on each triangle to each point (no autograd intended).
+
+    Args:
+        p, a, b, c: (M, 3) float: query points and the triangles' corners [m].
+
+    Returns:
+        ``(closest (M, 3), region (M,) int64)``; region 0: inside the triangle, 1/2/3: at
+        vertex a/b/c, 4/5/6: on edge ab/bc/ca.
+    """
+    aT, bT, cT = a.T.contiguous(), b.T.contiguous(), c.T.contiguous()
+    wb, wc, region = _closest_weights(p.T.contiguous(), aT, bT, cT)
+    out = aT + wb * (bT - aT) + wc * (cT - aT)
+    # exact corners where the closest feature is a vertex
+    out = torch.where(
+        region == 1, aT, torch.where(region == 2, bT, torch.where(region == 3, cT, out))
+    )
+    return out.T.contiguous(), region
 
 
 # --------------------------------------------------------------------------------------
@@ -264,7 +288,8 @@ class MeshSdf:
     Args:
         vertices: (V, 3) float, mesh frame [m].
         faces: (F, 3) int, outward (counter-clockwise seen from outside) winding.
-        watertight: True selects the pseudo-normal sign, False the winding-number sign.
+        watertight: True selects the pseudo-normal sign, False the winding-number sign
+            (beyond ``cfg.sign_band`` from the surface).
         cfg: :class:`SdfCfg`.
 
     The Warp BVH is built on first use on each device and kept; face tensors are cached per
@@ -295,6 +320,7 @@ class MeshSdf:
         self.vertex_normals = _angle_weighted_vertex_normals(v, f, self.face_normals)
         self.sign_band = float(self.cfg.sign_band * np.linalg.norm(v.max(0) - v.min(0)))
         self.face_neighbours = _vertex_sharing_faces(f, len(v))
+        self.edge_neighbours = _edge_neighbours(f)
         self._wp_mesh: dict[str, Any] = {}
         self._tensors: dict[tuple[str, torch.dtype], dict[str, torch.Tensor]] = {}
 
@@ -316,22 +342,28 @@ class MeshSdf:
             kw = {"device": device, "dtype": dtype}
             self._tensors[key] = {
                 "v": torch.as_tensor(self.vertices, **kw),
+                "vT": torch.as_tensor(self.vertices.T.copy(), **kw),  # (3, V)
+                "fnT": torch.as_tensor(self.face_normals.T.copy(), **kw),  # (3, F)
+                "vnT": torch.as_tensor(self.vertex_normals.T.copy(), **kw),  # (3, V)
                 "f": torch.as_tensor(self.faces, device=device),
                 "fn": torch.as_tensor(self.face_normals, **kw),
                 "vn": torch.as_tensor(self.vertex_normals, **kw),
                 "nbr": torch.as_tensor(self.face_neighbours, device=device),
+                "enbr": torch.as_tensor(self.edge_neighbours, device=device),
             }
         return self._tensors[key]
 
     # -- queries ------------------------------------------------------------------------
     def closest_faces(self, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Closest face and Warp's sign for each point (float32 BVH query, no autograd).
+        """Closest face for each point (float32 BVH query, no autograd), and for open meshes
+        the winding-number sign.
 
         Args:
             points: (M, 3) float, mesh frame [m].
 
         Returns:
-            ``(face (M,) int64, sign (M,) float32 in {-1, +1})``.
+            ``(face (M,) int64, sign (M,) float32 in {-1, +1})``; ``sign`` is all +1 for
+            watertight meshes (their sign comes from :meth:`query`'s pseudo-normal).
         """
         wp, k_pn, k_wn = _warp()
         dev = points.device
@@ -392,32 +424,46 @@ class MeshSdf:
                 raise NonFiniteError(f"points contain NaN or inf (shape {tuple(points.shape)})")
             t = self._t(p.device, p.dtype)
             face, wsign = self.closest_faces(p)
+            pT = p.T.contiguous()  # (3, M)
             if p.dtype == torch.float64 and self.cfg.refine_float64:
-                face = self._refine(p, face, t)
+                face = self._refine(pT, face, t)
             fv = t["f"][face]  # (M, 3)
-            a, b, c = t["v"][fv[:, 0]], t["v"][fv[:, 1]], t["v"][fv[:, 2]]
-            closest, interior = closest_point_on_triangles(p, a, b, c)
-            diff = p - closest
-            dist = diff.norm(dim=-1)
-            fn = t["fn"][face]
-            plane = (diff * fn).sum(-1)
-            use_plane = interior if self.watertight else interior & (dist <= self.sign_band)
-            sign = torch.where(
-                use_plane, torch.where(plane < 0, -1.0, 1.0).to(p.dtype), wsign.to(p.dtype)
+            vT = t["vT"]
+            aT, bT, cT = vT[:, fv[:, 0]], vT[:, fv[:, 1]], vT[:, fv[:, 2]]  # (3, M)
+            wb, wc, region = _closest_weights(pT, aT, bT, cT)
+            cl = aT + wb * (bT - aT) + wc * (cT - aT)
+            cl = torch.where(
+                region == 1, aT, torch.where(region == 2, bT, torch.where(region == 3, cT, cl))
             )
-            on_surface = dist <= _ZERO_DIST
-            grad_dir = torch.where(
-                on_surface.unsqueeze(-1),
+            diff = pT - cl
+            dist = torch.sqrt(diff[0] * diff[0] + diff[1] * diff[1] + diff[2] * diff[2])
+            fn = t["fnT"][:, face]  # (3, M)
+            # angle-weighted pseudo-normal of the closest feature
+            vtx = fv.gather(1, (region - 1).clamp(0, 2).unsqueeze(1)).squeeze(1)
+            across = t["enbr"][face].gather(1, (region - 4).clamp(0, 2).unsqueeze(1)).squeeze(1)
+            pn = torch.where(
+                region == 0,
                 fn,
-                diff * (sign / dist.clamp_min(_ZERO_DIST)).unsqueeze(-1),
+                torch.where(region <= 3, t["vnT"][:, vtx], fn + t["fnT"][:, across]),
+            )
+            pdot = diff[0] * pn[0] + diff[1] * pn[1] + diff[2] * pn[2]
+            psign = torch.where(pdot < 0, -1.0, 1.0).to(p.dtype)
+            if self.watertight:
+                sign = psign
+            else:
+                sign = torch.where(dist <= self.sign_band, psign, wsign.to(p.dtype))
+            grad_dir = torch.where(
+                dist <= _ZERO_DIST, fn, diff * (sign / dist.clamp_min(_ZERO_DIST))
             )
             if self.cfg.normal_mode == "face":
                 normal = fn
             else:
-                bary = _barycentric(closest, a, b, c)
-                vn = t["vn"][fv]  # (M, 3, 3)
-                normal = F.normalize((bary.unsqueeze(-1) * vn).sum(1), dim=-1)
+                vn = t["vnT"]
+                wa = 1.0 - wb - wc
+                normal = wa * vn[:, fv[:, 0]] + wb * vn[:, fv[:, 1]] + wc * vn[:, fv[:, 2]]
+                normal = normal / torch.sqrt((normal * normal).sum(0)).clamp_min(_ZERO_DIST)
             sdist = sign * dist
+            closest, normal, grad_dir = cl.T, normal.T, grad_dir.T  # (M, 3) views
         distance = _SignedDistanceFn.apply(points.reshape(-1, 3), sdist, grad_dir)
         return SignedDistanceResult(
             distance=distance.reshape(lead),
@@ -427,21 +473,46 @@ class MeshSdf:
         )
 
     def _refine(
-        self, p: torch.Tensor, face: torch.Tensor, t: dict[str, torch.Tensor], chunk: int = 8192
+        self, pT: torch.Tensor, face: torch.Tensor, t: dict[str, torch.Tensor], chunk: int = 8192
     ) -> torch.Tensor:
-        """(M,) the closest face among ``face`` and its vertex-sharing neighbours."""
+        """(M,) the closest face among ``face`` and its vertex-sharing neighbours.
+
+        Args:
+            pT: (3, M) query points; face: (M,) Warp's closest faces.
+        """
         out = face.clone()
-        for s in range(0, len(p), chunk):
+        vT = t["vT"]
+        for s in range(0, pT.shape[1], chunk):
             cand = t["nbr"][face[s : s + chunk]]  # (m, K)
             m, k = cand.shape
             fv = t["f"][cand.reshape(-1)]
-            pp = p[s : s + chunk].unsqueeze(1).expand(m, k, 3).reshape(-1, 3)
-            cl, _ = closest_point_on_triangles(
-                pp, t["v"][fv[:, 0]], t["v"][fv[:, 1]], t["v"][fv[:, 2]]
-            )
-            d2 = ((pp - cl) ** 2).sum(-1).reshape(m, k)
+            pp = pT[:, s : s + chunk].unsqueeze(2).expand(3, m, k).reshape(3, -1)
+            aT, bT, cT = vT[:, fv[:, 0]], vT[:, fv[:, 1]], vT[:, fv[:, 2]]
+            wb, wc, _ = _closest_weights(pp, aT, bT, cT)
+            d = pp - (aT + wb * (bT - aT) + wc * (cT - aT))
+            d2 = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).reshape(m, k)
             out[s : s + chunk] = cand.gather(1, d2.argmin(1, keepdim=True)).squeeze(1)
         return out
+
+
+def _edge_neighbours(f: np.ndarray) -> np.ndarray:
+    """(F, 3) int64: the face across local edge (v0 v1), (v1 v2), (v2 v0) of each face; the
+    face itself where that edge is a boundary or non-manifold edge."""
+    n_f = len(f)
+    e = np.stack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]], axis=1).reshape(-1, 2)
+    key = np.sort(e, axis=1)
+    _, inv, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    inv = inv.reshape(-1)
+    out = np.repeat(np.arange(n_f, dtype=np.int64), 3)
+    order = np.argsort(inv, kind="stable")
+    sorted_inv = inv[order]
+    starts = np.searchsorted(sorted_inv, np.arange(len(counts)))
+    pair = counts == 2
+    first = order[starts[pair]]
+    second = order[starts[pair] + 1]
+    out[first] = second // 3
+    out[second] = first // 3
+    return out.reshape(n_f, 3)
 
 
 def _vertex_sharing_faces(f: np.ndarray, n_vertices: int) -> np.ndarray:
@@ -462,19 +533,6 @@ def _vertex_sharing_faces(f: np.ndarray, n_vertices: int) -> np.ndarray:
     cols = np.arange(len(adj.indices)) - np.repeat(adj.indptr[:-1], counts) + 1
     out[rows, cols] = adj.indices
     return out
-
-
-def _barycentric(
-    p: torch.Tensor, a: torch.Tensor, b: torch.Tensor, c: torch.Tensor
-) -> torch.Tensor:
-    """(M, 3) barycentric weights of points p lying on triangles (a, b, c)."""
-    v0, v1, v2 = b - a, c - a, p - a
-    d00, d01, d11 = (v0 * v0).sum(-1), (v0 * v1).sum(-1), (v1 * v1).sum(-1)
-    d20, d21 = (v2 * v0).sum(-1), (v2 * v1).sum(-1)
-    den = (d00 * d11 - d01 * d01).clamp_min(torch.finfo(p.dtype).tiny)
-    v = (d11 * d20 - d01 * d21) / den
-    w = (d00 * d21 - d01 * d20) / den
-    return torch.stack([1.0 - v - w, v, w], dim=-1).clamp(0.0, 1.0)
 
 
 def _angle_weighted_vertex_normals(v: np.ndarray, f: np.ndarray, fn: np.ndarray) -> np.ndarray:

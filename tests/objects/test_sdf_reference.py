@@ -1,0 +1,75 @@
+"""The fast (Warp BVH + exact torch) signed distance against naive references."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+import trimesh
+
+from graspsmith.geometry.mesh import repair_mesh, simplify_mesh
+from graspsmith.geometry.sdf import MeshSdf
+from graspsmith.objects import load_object
+
+
+def _naive_unsigned(mesh: trimesh.Trimesh, p: np.ndarray) -> np.ndarray:
+    """Brute force: the distance to every triangle, minimum over triangles. (M,) [m]."""
+    tri = mesh.triangles
+    out = np.empty(len(p))
+    for i, q in enumerate(p):
+        cp = trimesh.triangles.closest_point(tri, np.repeat(q[None], len(tri), axis=0))
+        out[i] = np.linalg.norm(cp - q, axis=1).min()
+    return out
+
+
+def test_torus_matches_trimesh_proximity_and_brute_force():
+    mesh = trimesh.creation.torus(
+        major_radius=0.05, minor_radius=0.015, major_sections=24, minor_sections=12
+    )
+    rep = repair_mesh(mesh)
+    assert rep.watertight
+    sdf = MeshSdf(rep.mesh.vertices, rep.mesh.faces, watertight=True)
+    rng = np.random.default_rng(5)
+    p = rng.uniform([-0.08, -0.08, -0.03], [0.08, 0.08, 0.03], (300, 3))
+    d = sdf.query(torch.as_tensor(p)).distance.numpy()
+    ref_trimesh = -trimesh.proximity.signed_distance(rep.mesh, p)  # trimesh: positive inside
+    np.testing.assert_allclose(d, ref_trimesh, atol=1e-9, rtol=0)
+    np.testing.assert_allclose(np.abs(d), _naive_unsigned(rep.mesh, p), atol=1e-12, rtol=0)
+    # torus hole and far points are outside, tube points inside
+    inside = sdf.query(
+        torch.tensor([[0.05, 0.0, 0.0], [0.0, 0.0, 0.0], [0.2, 0, 0]], dtype=torch.float64)
+    ).distance
+    assert inside[0] < 0 < inside[1] and inside[2] > 0
+
+
+def test_simplified_ycb_matches_brute_force_and_sign():
+    obj = load_object("ycb:011_banana")
+    small = repair_mesh(simplify_mesh(obj.mesh, 400))
+    assert len(small.mesh.faces) <= 420
+    sdf = MeshSdf(small.mesh.vertices, small.mesh.faces, watertight=small.watertight)
+    rng = np.random.default_rng(6)
+    lo, hi = small.mesh.bounds
+    p = rng.uniform(lo - 0.01, hi + 0.01, (200, 3))
+    # add points right next to the surface, where sign errors would show
+    s, fi = trimesh.sample.sample_surface(small.mesh, 100, seed=1)
+    n = small.mesh.face_normals[fi]
+    p = np.concatenate([p, s + 1e-4 * n, s - 1e-4 * n])
+    d = sdf.query(torch.as_tensor(p)).distance.numpy()
+    np.testing.assert_allclose(np.abs(d), _naive_unsigned(small.mesh, p), atol=1e-12, rtol=0)
+    if small.watertight:
+        np.testing.assert_array_equal(d < 0, small.mesh.contains(p))
+    np.testing.assert_array_less(0.0, d[200:300])
+    np.testing.assert_array_less(d[300:], 0.0)
+
+
+def test_full_ycb_float32_close_to_float64_exact():
+    obj = load_object("ycb:006_mustard_bottle")
+    rng = np.random.default_rng(7)
+    lo, hi = obj.mesh.bounds
+    p = torch.as_tensor(rng.uniform(lo - 0.02, hi + 0.02, (1, 400, 3)))
+    d64 = obj.signed_distance(p).distance
+    d32 = obj.signed_distance(p.float()).distance
+    torch.testing.assert_close(d32.double(), d64, atol=2e-7, rtol=0)
+    # a sample of points against brute force on the full 16k-face mesh
+    np.testing.assert_allclose(
+        np.abs(d64[0, :25].numpy()), _naive_unsigned(obj.mesh, p[0, :25].numpy()), atol=1e-12
+    )
