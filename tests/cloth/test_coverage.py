@@ -93,3 +93,11 @@ def test_errors():
         unfolded_area_ratio(asset.rest_vertices, asset.faces, -1.0)
     with pytest.raises(ShapeError, match="plane_normal"):
         projected_area(asset.rest_vertices, asset.faces, (0, 0, 0))
+
+
+def test_float32_matches_float64():
+    asset = make_cloth("towel", 30)
+    st = folded_in_half(asset)
+    r64 = unfolded_area_ratio(st.vertices, asset.faces, asset.flat_area)
+    r32 = unfolded_area_ratio(st.vertices.astype(np.float32), asset.faces, asset.flat_area)
+    assert abs(r32 - r64) < 0.002

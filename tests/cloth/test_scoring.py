@@ -146,3 +146,14 @@ def test_bad_inputs_raise():
         score_clusters(asset.rest_vertices, asset.faces, {"C1": np.array([], int)})
     with pytest.raises(ShapeError, match=r"\(V, 3\)"):
         score_clusters(asset.rest_vertices[:, :2], asset.faces, asset.clusters)
+
+
+def test_view_point_far_above_equals_up_and_float32_input():
+    asset = make_cloth("towel", 30)
+    st = folded_in_half(asset)
+    up = score_clusters(st.vertices, asset.faces, asset.clusters, normal_mode="up")
+    cam = score_clusters(st.vertices, asset.faces, asset.clusters, normal_mode="up",
+                         view_point=np.array([0.0, 0.0, 50.0]))
+    assert cam.raw == up.raw
+    f32 = score_clusters(st.vertices.astype(np.float32), asset.faces, asset.clusters)
+    assert f32.raw == up.raw

@@ -15,6 +15,7 @@ area error is bounded by about ``perimeter * resolution / 2`` (for the 0.7 m tow
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 from graspsmith.errors import ConfigError, NonFiniteError, ShapeError
 
@@ -23,7 +24,7 @@ DEFAULT_RESOLUTION = 0.005
 _MAX_PAIRS = 2_000_000  # triangle-pixel candidate pairs per chunk (memory bound)
 
 
-def plane_basis(plane_normal: np.ndarray) -> np.ndarray:
+def plane_basis(plane_normal: npt.ArrayLike) -> np.ndarray:
     """Two orthonormal in-plane axes for a plane normal.
 
     Args:
@@ -68,7 +69,7 @@ def rasterize_triangles(tri2d: np.ndarray, resolution: float) -> tuple[np.ndarra
     mask = np.zeros((H, W), dtype=bool)
     # twice the signed area; drop degenerate (edge-on) triangles, they cover no area
     a, b, c = t[:, 0], t[:, 1], t[:, 2]
-    area2 = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+    area2: np.ndarray = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
     keep = np.abs(area2) > 1e-18
     t, area2 = t[keep], area2[keep]
     # flip clockwise triangles so every edge function is >= 0 inside
@@ -107,7 +108,7 @@ def rasterize_triangles(tri2d: np.ndarray, resolution: float) -> tuple[np.ndarra
     return mask, origin
 
 
-def projected_area(vertices: np.ndarray, faces: np.ndarray, plane_normal: np.ndarray,
+def projected_area(vertices: np.ndarray, faces: np.ndarray, plane_normal: npt.ArrayLike,
                    resolution: float = DEFAULT_RESOLUTION) -> float:
     """Area of the union of the mesh's triangles projected onto a plane [m^2].
 
@@ -134,7 +135,7 @@ def projected_area(vertices: np.ndarray, faces: np.ndarray, plane_normal: np.nda
 
 
 def unfolded_area_ratio(vertices: np.ndarray, faces: np.ndarray, flat_area: float,
-                        plane_normal: np.ndarray = (0.0, 0.0, 1.0),
+                        plane_normal: npt.ArrayLike = (0.0, 0.0, 1.0),
                         resolution: float = DEFAULT_RESOLUTION) -> float:
     """Coverage: projected area of the cloth / its flat area.
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from graspsmith.errors import ConfigError, NonFiniteError, ShapeError
 
@@ -120,7 +121,7 @@ class GraspPose:
         return self.rotation[:, 2]
 
     @classmethod
-    def from_axes(cls, position: np.ndarray, approach: np.ndarray, closing: np.ndarray) -> GraspPose:
+    def from_axes(cls, position: npt.ArrayLike, approach: npt.ArrayLike, closing: npt.ArrayLike) -> GraspPose:
         """Build a pose from an approach and a (roughly perpendicular) closing direction.
 
         The closing axis is Gram-Schmidt orthogonalised against the approach.
@@ -142,7 +143,7 @@ class GraspPose:
         return cls(position=np.asarray(position, np.float64), rotation=np.stack([x, y, z], axis=1))
 
     @classmethod
-    def top_down(cls, position: np.ndarray, yaw: float) -> GraspPose:
+    def top_down(cls, position: npt.ArrayLike, yaw: float) -> GraspPose:
         """Top-down grasp: approach -z (world), closing axis at angle ``yaw`` [rad] from +x."""
         return cls.from_axes(position, np.array([0.0, 0.0, -1.0]),
                              np.array([np.cos(yaw), np.sin(yaw), 0.0]))

@@ -12,9 +12,9 @@ the learned estimators (PCA, GNN) from below and above:
   (:func:`graspsmith.cloth.scoring.score_clusters`, ``normal_mode="up"``). Per cluster it
   proposes top-down grasps at the cluster's least occluded vertices, the key vertex (the one
   farthest from the cloth centre in the rest shape, e.g. the towel corner) first among equals,
-  with the closing axis perpendicular to the horizontal direction pointing into the cloth, so
-  that the jaws straddle the corner / edge. Being an oracle it screens the candidates with the
-  grasp checker. It then picks two *different* clusters: among the pairs that unfold the cloth
+  with the jaws closing across the cloth edge (along the horizontal direction pointing into
+  the cloth) or, if that is infeasible, straddling the corner (closing perpendicular to it).
+  Being an oracle it screens the candidates with the grasp checker. It then picks two *different* clusters: among the pairs that unfold the cloth
   when pulled apart (:data:`STRETCH_PAIRS`: adjacent towel corners, the two T-shirt shoulders
   or hem corners) the one with the highest summed score whose two clusters both have a
   feasible grasp; else any two feasible clusters (best scores); else the best ranked ones.
@@ -63,7 +63,10 @@ class GraspProposal:
 class GraspMethod(Protocol):
     """Anything that proposes two grasps for a cloth state."""
 
-    name: str
+    @property
+    def name(self) -> str:
+        """Short method name (recorded with every trial)."""
+        ...
 
     def propose(self, state: ClothState, rng: np.random.Generator,
                 gripper: ParallelJawGripper, table_z: float = 0.0) -> GraspProposal:
@@ -137,8 +140,9 @@ class RandomMethod:
         a = int(rng.choice(cand))
         far = cand[np.linalg.norm(v[cand, :2] - v[a, :2], axis=1) >= self.min_separation]
         b = int(rng.choice(far)) if len(far) else int(cand[np.argmax(np.linalg.norm(v[cand, :2] - v[a, :2], axis=1))])
-        poses = tuple(GraspPose.top_down(_tip_position(v[i], self.grasp_depth, table_z),
-                                         float(rng.uniform(0.0, np.pi))) for i in (a, b))
+        pa, pb = (GraspPose.top_down(_tip_position(v[i], self.grasp_depth, table_z),
+                                     float(rng.uniform(0.0, np.pi))) for i in (a, b))
+        poses = (pa, pb)
         return GraspProposal(poses=poses, target_vertices=np.array([a, b]),
                              labels=("visible", "visible"))
 
@@ -165,17 +169,25 @@ class OracleMethod:
         w: Algorithm 1 normalisation weight.
         screen: test candidates with :func:`check_grasp` and prefer the feasible ones.
         max_candidates_per_cluster: vertices tried per cluster (least occluded first).
+        closings: jaw orientations tried per vertex, in order: ``"across"`` closes along the
+            horizontal direction into the cloth (one finger beyond the edge / corner, one on
+            the cloth), ``"straddle"`` closes perpendicular to it (at a corner both fingers
+            stay off the cloth, beside the tip).
     """
 
     grasp_depth: float = 0.003
     w: float = 1.0
     screen: bool = True
     max_candidates_per_cluster: int = 4
+    closings: tuple[str, ...] = ("across", "straddle")
     name: str = field(default="oracle", init=False)
 
     def __post_init__(self) -> None:
         if not (self.grasp_depth >= 0 and self.max_candidates_per_cluster >= 1):
             raise ConfigError(f"OracleMethod: bad settings {self!r}")
+        if not self.closings or any(c not in ("across", "straddle") for c in self.closings):
+            raise ConfigError(f"OracleMethod.closings must be a non-empty tuple of 'across' / "
+                              f"'straddle', got {self.closings!r}")
 
     def _candidates(self, state: ClothState, name: str, hits: np.ndarray, rng: np.random.Generator,
                     table_z: float) -> list[tuple[GraspPose, int]]:
@@ -193,12 +205,12 @@ class OracleMethod:
             inward = _inward_direction(v, vid, ids, nb)
             if inward is None:
                 yaw = float(rng.uniform(0.0, np.pi))
-                closing = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+                closings = [np.array([np.cos(yaw), np.sin(yaw), 0.0])]
             else:
-                closing = np.cross(inward, [0.0, 0.0, 1.0])
-            pose = GraspPose.from_axes(_tip_position(v[vid], self.grasp_depth, table_z),
-                                       [0.0, 0.0, -1.0], closing)
-            out.append((pose, vid))
+                side = np.cross(inward, [0.0, 0.0, 1.0])
+                closings = [inward if c == "across" else side for c in self.closings]
+            tip = _tip_position(v[vid], self.grasp_depth, table_z)
+            out += [(GraspPose.from_axes(tip, [0.0, 0.0, -1.0], c), vid) for c in closings]
         return out
 
     def propose(self, state: ClothState, rng: np.random.Generator,

@@ -2,7 +2,9 @@
 
 One **trial** per stored sample (a crumpled cloth state):
 
-1. the method proposes two grasp poses (:class:`~.methods.GraspProposal`);
+1. the method proposes two grasp poses (:class:`~.methods.GraspProposal`); a method with a
+   ``camera`` field left at None (``random``) gets the sample's depth camera, so that
+   "visible" means visible to the camera that recorded the sample;
 2. each is checked (:func:`~.grasp.check_grasp`), giving per-arm success and the captured
    vertices;
 3. if **both** grasps succeed, the captured vertices are pinned to two grippers and the
@@ -33,8 +35,9 @@ import re
 import time
 import zlib
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, is_dataclass, replace
 from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 
@@ -250,7 +253,7 @@ def run_trial(method: GraspMethod, sample: EvalSample, cfg: EvalCfg, engine=None
             first need when None.
     """
     t0 = time.perf_counter()
-    base = {"sample_id": sample.sample_id, "method": method.name}
+    base: dict[str, Any] = {"sample_id": sample.sample_id, "method": method.name}
     if sample.state is None:
         return TrialOutcome(TrialRecord(cloth_type="", status="sample_error",
                                         reason=sample.error or "unreadable sample", **base))
@@ -260,12 +263,12 @@ def run_trial(method: GraspMethod, sample: EvalSample, cfg: EvalCfg, engine=None
     try:
         rng = np.random.default_rng(trial_seed(cfg.seed, sample.sample_id))
         if sample.camera is not None and hasattr(method, "camera") and method.camera is None:
-            method = replace(method, camera=sample.camera)
+            method = replace(cast(Any, method), camera=sample.camera)
         prop = method.propose(st, rng, cfg.gripper, cfg.table_z)
         checks = tuple(check_grasp(st, p, cfg.gripper, cfg.table_z) for p in prop.poses)
         before = unfolded_area_ratio(st.vertices, asset.faces, asset.flat_area, (0.0, 0.0, 1.0),
                                      cfg.coverage_resolution)
-        common = dict(
+        common: dict[str, Any] = dict(
             grasp_success=[bool(c.success) for c in checks],
             grasp_reasons=[c.reason for c in checks],
             n_captured=[int(len(c.captured)) for c in checks],
@@ -273,7 +276,7 @@ def run_trial(method: GraspMethod, sample: EvalSample, cfg: EvalCfg, engine=None
             labels=list(prop.labels), coverage_before=float(before), proposal=prop.to_dict(),
         )
         pins = [checks[0].captured, checks[1].captured]
-        if checks[0].success and checks[1].success and len(np.intersect1d(*pins)):
+        if checks[0].success and checks[1].success and len(np.intersect1d(pins[0], pins[1])):
             # both jaws pinch the same vertices: one gripper keeps the shared ones
             pins[1] = np.setdiff1d(pins[1], pins[0])
             if len(pins[1]) == 0:
@@ -422,12 +425,12 @@ def evaluate(method: GraspMethod, samples: Iterable[EvalSample], cfg: EvalCfg,
 
 
 def _method_config(method: GraspMethod) -> dict:
-    try:
-        d = asdict(method)  # dataclass methods
-    except TypeError:
+    if not is_dataclass(method):
         return {"name": method.name}
+    d = asdict(cast(Any, method))
     d.pop("camera", None)
-    return {k: v for k, v in d.items() if isinstance(v, (int, float, str, bool, type(None)))}
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()
+            if isinstance(v, (int, float, str, bool, tuple, type(None)))}
 
 
 __all__ = [
