@@ -35,6 +35,7 @@ def test_every_bundled_ycb_file_opens_and_validates():
 def test_sample_of_ycb_loads_fully(name):
     obj = load_object(name)
     assert obj.object_id == name and obj.source_path.endswith(".stl")
+    assert obj.watertight  # after repair every YCB mesh is closed
     assert obj.surface_points.shape == (2500, 3) and obj.surface_normals.shape == (2500, 3)
     assert obj.surface_points.dtype == torch.float32
     # samples lie on the surface, normals are unit and outward
@@ -136,3 +137,22 @@ def test_smooth_normals_unit_and_close_to_face_normals():
     n = obj.signed_distance(p).normal
     radial = torch.nn.functional.normalize(p, dim=-1)
     assert ((n * radial).sum(-1) > 0.9999).all()
+
+
+def test_ycb_fin_defect_is_repaired_to_watertight():
+    """The mustard bottle's STL has a dangling sliver face next to a collapsed vertex."""
+    from graspsmith.geometry.mesh import repair_mesh
+
+    raw = load_mesh_file(resolve_object("ycb:006_mustard_bottle").source_path)
+    rep = repair_mesh(raw, "mustard")
+    assert rep.watertight and rep.removed_faces == 4  # 3 degenerate + 1 fin
+    assert rep.mesh.volume > 0
+
+
+@pytest.mark.slow
+def test_every_bundled_ycb_repairs_to_watertight():
+    from graspsmith.geometry.mesh import repair_mesh
+
+    for name in YCB:
+        rep = repair_mesh(load_mesh_file(resolve_object(name).source_path), name)
+        assert rep.watertight, name

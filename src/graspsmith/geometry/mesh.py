@@ -42,7 +42,7 @@ class RepairedMesh:
         mesh: the repaired mesh, same frame and units as the input.
         watertight: True if every edge is shared by exactly two consistently wound faces.
         merged_vertices: vertices removed by merging duplicates.
-        removed_faces: degenerate or duplicate faces removed.
+        removed_faces: degenerate, duplicate or dangling-fin faces removed.
         filled_faces: faces added to close holes.
         winding_fixed: True if the winding/normal direction had to be changed.
     """
@@ -130,8 +130,8 @@ def validate_mesh(mesh: trimesh.Trimesh, source: str = "<mesh>") -> None:
 def repair_mesh(mesh: trimesh.Trimesh, source: str = "<mesh>") -> RepairedMesh:
     """Validate, then repair what can be repaired.
 
-    Steps: merge duplicate vertices, drop degenerate and duplicate faces and unreferenced
-    vertices, fix winding and make normals point outward, fill small holes (trimesh's hole
+    Steps: merge duplicate vertices, drop degenerate and duplicate faces, dangling sliver
+    "fins" (two boundary edges, third edge non-manifold) and unreferenced vertices, fix winding and make normals point outward, fill small holes (trimesh's hole
     filler). The input is not modified.
 
     Args:
@@ -160,6 +160,7 @@ def repair_mesh(mesh: trimesh.Trimesh, source: str = "<mesh>") -> RepairedMesh:
     keep &= m.nondegenerate_faces(height=1e-12 * diag)
     m.update_faces(keep)
     m.update_faces(m.unique_faces())
+    _remove_dangling_fins(m)
     m.remove_unreferenced_vertices()
     removed = n_f0 - len(m.faces)
     if len(m.faces) == 0:
@@ -198,6 +199,22 @@ def repair_mesh(mesh: trimesh.Trimesh, source: str = "<mesh>") -> RepairedMesh:
         filled_faces=int(filled),
         winding_fixed=winding_fixed,
     )
+
+
+def _remove_dangling_fins(m: trimesh.Trimesh, max_iter: int = 10) -> int:
+    """Drop "fins": faces with two boundary edges whose third edge is non-manifold (shared by
+    more than two faces). Decimated scans (20 of the 78 YCB meshes) carry such sliver faces
+    next to a collapsed vertex; removing them closes the mesh. Returns faces removed."""
+    removed = 0
+    for _ in range(max_iter):
+        _, inv, cnt = np.unique(m.edges_sorted, axis=0, return_inverse=True, return_counts=True)
+        c = cnt[np.asarray(inv).reshape(-1)].reshape(-1, 3)  # per face: use count of each edge
+        fin = ((c == 1).sum(axis=1) >= 2) & (c > 2).any(axis=1)
+        if not fin.any():
+            break
+        m.update_faces(~fin)
+        removed += int(fin.sum())
+    return removed
 
 
 def simplify_mesh(mesh: trimesh.Trimesh, target_faces: int) -> trimesh.Trimesh:
