@@ -28,7 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--seed", type=int, default=0)
     g.add_argument("--optimizer", default="mala_star", choices=["mala_star", "mala"],
                    help="mala = no adaptive temperature, no resets (ablation)")
-    g.add_argument("--energy", default="graspqp", help="force-closure variant: graspqp | dexgraspnet | ...")
+    g.add_argument("--energy", default="graspqp", help="force-closure energy: graspqp (ours) | dexgraspnet | tdg (ablations)")
     g.add_argument("--dtype", default="float32", choices=["float32", "float64"])
     g.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
     g.add_argument("--out", required=True, help="output run directory")
@@ -43,7 +43,6 @@ def _generate(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from graspsmith.errors import ConfigError
-    from graspsmith.rigid.energy.force_closure_cfg import ForceClosureCfg
     from graspsmith.rigid.energy.total import GraspEnergyCfg
     from graspsmith.rigid.optimize.mala_cfg import MalaCfg
     from graspsmith.rigid.synthesize import synthesize
@@ -76,7 +75,7 @@ def _generate(args: argparse.Namespace) -> int:
         seed=args.seed,
         dtype=args.dtype,
         mala=mala,
-        energy=GraspEnergyCfg(force_closure=ForceClosureCfg(variant=args.energy)),
+        energy=GraspEnergyCfg(force_closure=_fc_cfg(args.energy)),
     )
     total = cfg.n_batches * cfg.mala.n_steps
     bar = tqdm(total=total, desc="MALA*", unit="step", disable=args.no_progress, file=sys.stderr)
@@ -103,6 +102,17 @@ def _generate(args: argparse.Namespace) -> int:
     }
     print(json.dumps(summary, indent=2))
     return 0
+
+
+def _fc_cfg(name: str):
+    from graspsmith.errors import ConfigError
+    from graspsmith.rigid.energy.force_closure_cfg import VARIANTS, ForceClosureCfg
+
+    makers = {"graspqp": ForceClosureCfg.reference, "dexgraspnet": ForceClosureCfg.dexgraspnet,
+              "tdg": ForceClosureCfg.tdg}
+    if name not in makers:
+        raise ConfigError(f"--energy must be one of {VARIANTS}, got {name!r}")
+    return makers[name]()
 
 
 def _median(v):
