@@ -100,6 +100,20 @@ class JointCoupling:
         self.upper = upper
         self._loop_tensors: dict = {}
 
+    def root_of(self, j: int) -> int:
+        """Full index of the independent joint that drives joint ``j`` (-1 for a constant)."""
+        by_joint = {p.joint: p.driver for p in self.polys}
+        for lp in self.loops:
+            for k in lp.joints:
+                by_joint[k] = lp.driver
+        seen = 0
+        while j in by_joint and seen <= self.n_joints:
+            j = by_joint[j]
+            seen += 1
+            if j < 0:
+                return -1
+        return j
+
     # ---------------------------------------------------------------------------------
     def full_np(self, q: np.ndarray, base: np.ndarray) -> np.ndarray:
         """(N, D) independent -> (N, J) all joints (numpy); ``base`` (J,) fills nothing-set."""

@@ -29,6 +29,7 @@ from graspsmith.geometry.sampling import farthest_point_sampling, sample_triangl
 INSIDE_MARGIN = 1e-3  # [m] a surface sample must be this far outside the link's other pieces
 DENSE_SAMPLES = 3000  # surface samples per link before FPS
 SPHERE_CANDIDATES = 600  # interior sphere-centre candidates per link
+MAX_TEST_VERTICES = 120  # hull vertices kept for the inside/outside plane tests
 EDGE_MARGIN = 2e-3  # [m] contact candidates keep this far from sharp edges when possible
 SHARP_COS = 0.866  # an edge whose faces turn by more than 30 degrees is sharp
 
@@ -38,18 +39,23 @@ class ConvexPiece:
     """A convex polytope in the link frame.
 
     Attributes:
-        vertices: (V, 3) [m]; faces: (F, 3) int; normals: (F, 3) outward unit;
-        offsets: (F,) so that inside <=> normals @ x - offsets <= 0 for all faces.
+        vertices: (V, 3) [m]; faces: (F, 3) int; normals: (F, 3) outward unit face normals
+            (the full hull, used for sampling).
+        plane_normals, plane_offsets: (P, 3), (P,) bounding planes of a simplified inner
+            hull (at most :data:`MAX_TEST_VERTICES` hull vertices): ``inside <=> n @ x - d <= 0``.
+            Being inside the full hull, it is used for the inside/outside tests and the
+            sphere radii (so spheres stay inside the link).
     """
 
     vertices: np.ndarray
     faces: np.ndarray
     normals: np.ndarray
-    offsets: np.ndarray
+    plane_normals: np.ndarray
+    plane_offsets: np.ndarray
 
     def plane_distance(self, x: np.ndarray) -> np.ndarray:
-        """(N, 3) -> (N,) max over faces of the signed plane distance (exact inside, <= outside)."""
-        return (x @ self.normals.T - self.offsets).max(axis=1)
+        """(N, 3) -> (N,) max over planes of the signed plane distance (exact inside, <= outside)."""
+        return (x @ self.plane_normals.T - self.plane_offsets).max(axis=1)
 
 
 @dataclass(frozen=True)
@@ -94,13 +100,63 @@ def _geom_mesh(m: mujoco.MjModel, g: int) -> trimesh.Trimesh | None:
     return None  # planes, height fields, sdf: not part of a hand
 
 
+def _planes(hull: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray]:
+    v = np.asarray(hull.vertices, dtype=np.float64)
+    f = np.asarray(hull.faces, dtype=np.int64)
+    nrm = np.asarray(hull.face_normals, dtype=np.float64)
+    off = np.einsum("fi,fi->f", nrm, v[f[:, 0]])
+    key = np.round(np.concatenate([nrm, off[:, None]], axis=1), 6)
+    _, first = np.unique(key, axis=0, return_index=True)  # merge coplanar triangles
+    return nrm[np.sort(first)], off[np.sort(first)]
+
+
 def _piece(mesh: trimesh.Trimesh) -> ConvexPiece:
     hull = mesh if mesh.is_convex else mesh.convex_hull
     v = np.asarray(hull.vertices, dtype=np.float64)
     f = np.asarray(hull.faces, dtype=np.int64)
     nrm = np.asarray(hull.face_normals, dtype=np.float64)
-    off = np.einsum("fi,fi->f", nrm, v[f[:, 0]])
-    return ConvexPiece(v, f, nrm, off)
+    test = hull
+    if len(v) > MAX_TEST_VERTICES:
+        keep = farthest_point_sampling(v, MAX_TEST_VERTICES, seed=0)
+        test = trimesh.Trimesh(vertices=v[keep]).convex_hull
+    pn, po = _planes(test)
+    return ConvexPiece(v, f, nrm, pn, po)
+
+
+def _project_primitive(pts: np.ndarray, nrm: np.ndarray, gtype: int, size: np.ndarray,
+                       R: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Move samples of a tessellated sphere/capsule/cylinder onto the exact surface.
+
+    Args:
+        pts, nrm: (N, 3) samples and face normals in the link frame.
+        gtype, size, R, p: the MuJoCo geom type, size and pose in the link frame.
+    Returns:
+        (N, 3) points on the exact primitive surface and (N, 3) exact outward normals.
+    """
+    if gtype not in (int(mujoco.mjtGeom.mjGEOM_SPHERE), int(mujoco.mjtGeom.mjGEOM_CAPSULE),
+                     int(mujoco.mjtGeom.mjGEOM_CYLINDER)):
+        return pts, nrm
+    x = (pts - p) @ R  # geom frame
+    n = nrm @ R
+    r = size[0]
+    if gtype == int(mujoco.mjtGeom.mjGEOM_SPHERE):
+        n = x / np.linalg.norm(x, axis=1, keepdims=True)
+        x = r * n
+    elif gtype == int(mujoco.mjtGeom.mjGEOM_CAPSULE):
+        c = np.zeros_like(x)
+        c[:, 2] = np.clip(x[:, 2], -size[1], size[1])
+        n = x - c
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        x = c + r * n
+    else:  # cylinder: side samples onto the circle, cap samples stay on the flat caps
+        side = np.abs(n[:, 2]) < 0.5
+        radial = x[side, :2] / np.linalg.norm(x[side, :2], axis=1, keepdims=True)
+        x[side, :2] = r * radial
+        n[side] = np.concatenate([radial, np.zeros((side.sum(), 1))], axis=1)
+        cap = ~side
+        rho = np.linalg.norm(x[cap, :2], axis=1, keepdims=True)
+        x[cap, :2] *= np.minimum(1.0, r / np.maximum(rho, 1e-12))
+    return x @ R.T + p, n @ R.T
 
 
 def link_geoms(m: mujoco.MjModel, body: int, source: str) -> list[int]:
@@ -125,6 +181,7 @@ def build_link_geometry(m: mujoco.MjModel, body: int, source: str, seed: int) ->
         seed: sampling seed.
     """
     pieces = []
+    frames = []
     for g in link_geoms(m, body, source):
         mesh = _geom_mesh(m, g)
         if mesh is None or len(mesh.faces) == 0:
@@ -132,6 +189,7 @@ def build_link_geometry(m: mujoco.MjModel, body: int, source: str, seed: int) ->
         R, p = _mat(m.geom_quat[g]), np.asarray(m.geom_pos[g], dtype=np.float64)
         mesh = trimesh.Trimesh(vertices=np.asarray(mesh.vertices) @ R.T + p, faces=mesh.faces)
         pieces.append(_piece(mesh))
+        frames.append((int(m.geom_type[g]), np.asarray(m.geom_size[g], dtype=np.float64), R, p))
     if not pieces:
         return None
     areas = np.array([trimesh.Trimesh(p.vertices, p.faces, process=False).area for p in pieces])
@@ -140,6 +198,7 @@ def build_link_geometry(m: mujoco.MjModel, body: int, source: str, seed: int) ->
     for k, (pc, n) in enumerate(zip(pieces, counts, strict=True)):
         pts, fidx = sample_triangle_surface(pc.vertices, pc.faces, int(n), seed=seed + k)
         nrm = pc.normals[fidx]
+        pts, nrm = _project_primitive(pts, nrm, *frames[k])
         others = [o for i, o in enumerate(pieces) if i != k]
         if others:
             d_other = np.min(np.stack([o.plane_distance(pts) for o in others]), axis=0)
@@ -167,21 +226,25 @@ def away_from_sharp_edges(geo: LinkGeometry, margin: float = EDGE_MARGIN,
         if len(sel) == 0:
             continue
         x, n = geo.surface[sel], geo.surface_normals[sel]
-        d = x @ pc.normals.T - pc.offsets  # (n, F) <= 0
-        turned = (n @ pc.normals.T) < sharp_cos
+        d = x @ pc.plane_normals.T - pc.plane_offsets  # (n, P), about <= 0
+        turned = (n @ pc.plane_normals.T) < sharp_cos
         d = np.where(turned, d, -np.inf)
         keep[sel] = d.max(axis=1) < -margin
     return keep
 
 
-def sample_candidates(geo: LinkGeometry, k: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+def sample_candidates(geo: LinkGeometry, k: int, seed: int,
+                      exclude: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """k farthest-point contact candidates: points (k, 3) and outward normals (k, 3).
 
-    Samples near sharp edges are skipped (their normal is ill-defined) unless that leaves
-    fewer than ``4 k`` samples.
+    Samples near sharp edges (ill-defined normal) and samples flagged in ``exclude`` (N,)
+    bool (e.g. hidden by a neighbouring link) are skipped, each filter only if it leaves
+    at least ``4 k`` samples.
     """
-    ok = away_from_sharp_edges(geo)
-    pool = np.flatnonzero(ok) if ok.sum() >= 4 * k else np.arange(len(geo.surface))
+    pool = np.arange(len(geo.surface))
+    for mask in (away_from_sharp_edges(geo), None if exclude is None else ~exclude):
+        if mask is not None and mask[pool].sum() >= 4 * k:
+            pool = pool[mask[pool]]
     idx = pool[farthest_point_sampling(geo.surface[pool], k, seed=seed)]
     return geo.surface[idx], geo.surface_normals[idx]
 

@@ -102,6 +102,10 @@ def build_hand_mjspec(spec: HandSpec, source: ModelSource) -> mujoco.MjSpec:
         ms = mujoco.MjSpec.from_file(str(source.file))
     except Exception as exc:  # mujoco raises ValueError with the parser message
         raise HandModelError(f"{source.file}: MuJoCo cannot load it: {exc}") from exc
+    # keep fixed links as bodies (URDF roots are otherwise fused into the world) and repair
+    # inertias that violate the triangle inequality (as some URDF exports do)
+    ms.compiler.fusestatic = False
+    ms.compiler.balanceinertia = True
     if spec.angle == "radian":
         ms.compiler.degree = False
     elif spec.angle == "degree":

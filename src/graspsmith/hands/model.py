@@ -8,7 +8,9 @@ batched FK. Joint values are radians (hinge) or metres (slide).
 
 from __future__ import annotations
 
+import functools
 import logging
+from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
@@ -19,6 +21,7 @@ from graspsmith.errors import HandModelError, ShapeError
 from graspsmith.hands.coupling import JointCoupling, build_coupling
 from graspsmith.hands.kinematics import HandFK, KinematicTree
 from graspsmith.hands.link_geometry import (
+    INSIDE_MARGIN,
     LinkGeometry,
     build_link_geometry,
     fit_spheres,
@@ -30,6 +33,104 @@ from graspsmith.hands.spec import GRASP_TYPES, HandSpec
 from graspsmith.tensor_cfg import TensorCfg
 
 log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class _HandData:
+    """Everything about a hand that does not depend on device/dtype (numpy, link frames)."""
+
+    source: ModelSource
+    mj_model: mujoco.MjModel
+    coupling: JointCoupling
+    link_geometry: dict
+    cand_link: np.ndarray
+    cand_local: np.ndarray
+    cand_normal: np.ndarray
+    sph_link: np.ndarray
+    sph_local: np.ndarray
+    sph_radius: np.ndarray
+    surf_link: np.ndarray
+    surf_local: np.ndarray
+
+
+@functools.lru_cache(maxsize=32)
+def _prepare(spec: HandSpec) -> _HandData:
+    """Compile, couple and sample a hand once per spec (shared by every TensorCfg)."""
+    source = resolve_model_file(spec)
+    ms = build_hand_mjspec(spec, source)
+    try:
+        m = ms.compile()
+    except Exception as exc:
+        raise HandModelError(f"{source.file}: hand model does not compile: {exc}") from exc
+    root_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, spec.root_body)
+    body_ids = [root_id]
+    for b in range(root_id + 1, m.nbody):
+        if int(m.body_parentid[b]) in body_ids:
+            body_ids.append(b)
+    names = [m.body(b).name for b in body_ids]
+    for ln, _ in spec.contact_links:
+        if ln not in names:
+            raise HandModelError(f"{spec.yaml_path}: field 'contact_links': no link {ln!r}; links: {names}")
+    coupling = build_coupling(m, spec)
+    geo: dict[int, LinkGeometry] = {}
+    for i, b in enumerate(body_ids):
+        g = build_link_geometry(m, b, spec.geom_source, seed=spec.seed + 1000 * i)
+        if g is not None:
+            geo[i] = g
+    c_link, c_pts, c_nrm = [], [], []
+    occluded = _occluded_by_neighbours(m, coupling, body_ids, geo)
+    for ln, n in spec.contact_links:
+        i = names.index(ln)
+        if i not in geo:
+            raise HandModelError(
+                f"{spec.yaml_path}: field 'contact_links.{ln}': the link has no {spec.geom_source} geoms"
+            )
+        p, nr = sample_candidates(geo[i], n, seed=spec.seed + i, exclude=occluded[i])
+        c_link += [i] * len(p)
+        c_pts.append(p)
+        c_nrm.append(nr)
+    s_link, s_c, s_r, q_link, q_p = [], [], [], [], []
+    for i, g in geo.items():
+        c, r = fit_spheres(g, spec.spheres_per_link, seed=spec.seed + 7 * i + 1)
+        s_link += [i] * len(c)
+        s_c.append(c)
+        s_r.append(r)
+        p = sample_surface_points(g, spec.surface_points_per_link, seed=spec.seed + 11 * i + 2)
+        q_link += [i] * len(p)
+        q_p.append(p)
+    return _HandData(
+        source, m, coupling, geo,
+        np.asarray(c_link, dtype=np.int64), np.concatenate(c_pts), np.concatenate(c_nrm),
+        np.asarray(s_link, dtype=np.int64), np.concatenate(s_c), np.concatenate(s_r),
+        np.asarray(q_link, dtype=np.int64), np.concatenate(q_p),
+    )
+
+
+def _occluded_by_neighbours(m: mujoco.MjModel, coupling: JointCoupling, body_ids: list[int],
+                            geo: dict[int, LinkGeometry]) -> dict[int, np.ndarray]:
+    """Per link, (N,) bool: surface samples within 1 mm of the parent's or a child's geometry
+    at the rest configuration (joint regions hidden by the neighbouring link)."""
+    d = mujoco.MjData(m)
+    q0 = np.asarray(m.qpos0, dtype=np.float64)
+    qi = np.clip(q0[coupling.independent], coupling.lower, coupling.upper)
+    d.qpos[:] = coupling.full_np(qi[None], q0)[0]
+    mujoco.mj_kinematics(m, d)
+    index = {b: i for i, b in enumerate(body_ids)}
+    out: dict[int, np.ndarray] = {}
+    for i, g in geo.items():
+        b = body_ids[i]
+        R, p = d.xmat[b].reshape(3, 3), d.xpos[b]
+        world = g.surface @ R.T + p
+        hidden = np.zeros(len(world), dtype=bool)
+        nbrs = [index.get(int(m.body_parentid[b]))] + [index[c] for c in body_ids if int(m.body_parentid[c]) == b]
+        for k in nbrs:
+            if k is None or k not in geo:
+                continue
+            bk = body_ids[k]
+            Rk, pk = d.xmat[bk].reshape(3, 3), d.xpos[bk]
+            hidden |= geo[k].signed_distance((world - pk) @ Rk) < INSIDE_MARGIN
+        out[i] = hidden
+    return out
 
 
 class HandModel:
@@ -51,14 +152,15 @@ class HandModel:
     def __init__(self, spec: HandSpec, tensor_cfg: TensorCfg | None = None) -> None:
         self.spec = spec
         self.cfg = tensor_cfg or TensorCfg()
-        self._source: ModelSource = resolve_model_file(spec)
-        self.mj_model = self._compile()
+        data = _prepare(spec)
+        self._source: ModelSource = data.source
+        self.mj_model = data.mj_model
         m = self.mj_model
         self.all_joint_names = [m.joint(j).name for j in range(m.njnt)]
         root_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, spec.root_body)
         self.tree = KinematicTree(m, root_id, self.cfg)
         self.link_names = list(self.tree.link_names)
-        self.coupling: JointCoupling = build_coupling(m, spec)
+        self.coupling: JointCoupling = data.coupling
         self.joint_names = [self.all_joint_names[j] for j in self.coupling.independent]
         kw = self.cfg.kw
         self.lower = torch.tensor(self.coupling.lower, **kw)
@@ -68,16 +170,9 @@ class HandModel:
         base = np.clip(self._qpos0[self.coupling.independent], self.coupling.lower, self.coupling.upper)
         self.default_q = torch.tensor(self._values(base, spec.default_q, "default_q"), **kw)
         self.open_q = torch.tensor(self._values(base, spec.open_q, "open_q"), **kw)
-        self._build_geometry()
+        self._build_geometry(data)
 
     # ------------------------------------------------------------------ construction
-    def _compile(self) -> mujoco.MjModel:
-        ms = build_hand_mjspec(self.spec, self._source)
-        try:
-            return ms.compile()
-        except Exception as exc:
-            raise HandModelError(f"{self._source.file}: hand model does not compile: {exc}") from exc
-
     def mujoco_spec(self, translation: np.ndarray | None = None,
                     rotation: np.ndarray | None = None) -> mujoco.MjSpec:
         """A fresh ``MjSpec`` of the reduced hand, root placed at the given pose.
@@ -128,44 +223,18 @@ class HandModel:
             out[k] = v
         return out
 
-    def _build_geometry(self) -> None:
-        s, m, kw = self.spec, self.mj_model, self.cfg.kw
-        geo: dict[int, LinkGeometry] = {}
-        for i, b in enumerate(self.tree.body_ids):
-            g = build_link_geometry(m, b, s.geom_source, seed=s.seed + 1000 * i)
-            if g is not None:
-                geo[i] = g
-        self._link_geometry = geo
-        # contact candidates
-        c_link, c_pts, c_nrm = [], [], []
-        for ln, n in s.contact_links:
-            i = self.link_names.index(ln)
-            if i not in geo:
-                raise HandModelError(
-                    f"{s.yaml_path}: field 'contact_links.{ln}': the link has no {s.geom_source} geoms"
-                )
-            p, nr = sample_candidates(geo[i], n, seed=s.seed + i)
-            c_link += [i] * len(p)
-            c_pts.append(p)
-            c_nrm.append(nr)
-        self._cand_link = torch.tensor(c_link, dtype=torch.long, device=kw["device"])
-        self._cand_local = torch.tensor(np.concatenate(c_pts), **kw)
-        self._cand_nrm_local = torch.tensor(np.concatenate(c_nrm), **kw)
-        # spheres + surface points
-        s_link, s_c, s_r, q_link, q_p = [], [], [], [], []
-        for i, g in geo.items():
-            c, r = fit_spheres(g, s.spheres_per_link, seed=s.seed + 7 * i + 1)
-            s_link += [i] * len(c)
-            s_c.append(c)
-            s_r.append(r)
-            p = sample_surface_points(g, s.surface_points_per_link, seed=s.seed + 11 * i + 2)
-            q_link += [i] * len(p)
-            q_p.append(p)
-        self._sph_link = torch.tensor(s_link, dtype=torch.long, device=kw["device"])
-        self._sph_local = torch.tensor(np.concatenate(s_c), **kw)
-        self._sph_radius = torch.tensor(np.concatenate(s_r), **kw)
-        self._surf_link = torch.tensor(q_link, dtype=torch.long, device=kw["device"])
-        self._surf_local = torch.tensor(np.concatenate(q_p), **kw)
+    def _build_geometry(self, data: _HandData) -> None:
+        kw = self.cfg.kw
+        dev = kw["device"]
+        self._link_geometry = data.link_geometry
+        self._cand_link = torch.tensor(data.cand_link, dtype=torch.long, device=dev)
+        self._cand_local = torch.tensor(data.cand_local, **kw)
+        self._cand_nrm_local = torch.tensor(data.cand_normal, **kw)
+        self._sph_link = torch.tensor(data.sph_link, dtype=torch.long, device=dev)
+        self._sph_local = torch.tensor(data.sph_local, **kw)
+        self._sph_radius = torch.tensor(data.sph_radius, **kw)
+        self._surf_link = torch.tensor(data.surf_link, dtype=torch.long, device=dev)
+        self._surf_local = torch.tensor(data.surf_local, **kw)
         self.self_collision_pairs = self._self_pairs()
 
     def _self_pairs(self) -> torch.Tensor:
@@ -274,12 +343,15 @@ class HandModel:
                             device=self._cand_link.device)
 
     def finger_links(self) -> dict[str, list[str]]:
-        """Finger -> links moved by its joints (the joints' bodies and their subtrees)."""
+        """Finger -> links moved by its joints, or by joints coupled to them (the joints'
+        bodies and their subtrees)."""
         m = self.mj_model
         out: dict[str, list[str]] = {}
         for finger, joints in self.spec.fingers:
-            owner = {self.link_names.index(m.body(int(m.jnt_bodyid[self.all_joint_names.index(j)])).name)
-                     for j in joints}
+            listed = {self.all_joint_names.index(j) for j in joints}
+            roots = {self.coupling.root_of(j) for j in listed}
+            moved_by = listed | {j for j in range(m.njnt) if self.coupling.root_of(j) in roots}
+            owner = {self.link_names.index(m.body(int(m.jnt_bodyid[j])).name) for j in moved_by}
             moved = set()
             for i in range(self.n_links):
                 k = i
