@@ -3,8 +3,9 @@
 Simulates ``--num`` crumpled samples per cloth type with Blender (``cloth simulate``'s batch
 runner, reused when already there), then evaluates the ``oracle`` and ``random`` methods on
 them (grasp check, lift-and-stretch in Blender, coverage) into fresh report directories, and
-prints a Markdown table: trials, seconds per trial (mean / median), of which simulation,
-grasp success rate and mean coverage.
+prints a Markdown table: trials, wall seconds per trial (mean / median), of which
+simulation, CPU seconds per trial (all threads of this process), grasp success rate and
+mean coverage.
 
     python benchmarks/bench_cloth_eval.py --num 4 --work /tmp/bench_cloth_eval
 """
@@ -52,8 +53,9 @@ def main() -> None:
             ok = [r for r in rep.records if r.status == "ok"]
             wall = np.array([r.wall_time for r in ok])
             sim = np.array([r.sim_time for r in ok])
+            cpu = np.array([r.cpu_time for r in ok])
             m = rep.metrics
-            rows.append((ct, name, len(ok), wall.mean(), np.median(wall), sim.mean(),
+            rows.append((ct, name, len(ok), wall.mean(), np.median(wall), sim.mean(), cpu.mean(),
                          m["n_stretched"], m["grasp_success_rate"], m["coverage_mean"],
                          m["n_sim_errors"] + m["n_errors"]))
             print(f"  {name}: {len(ok)} trials, {wall.mean():.2f} s/trial", flush=True)
@@ -62,11 +64,11 @@ def main() -> None:
           f"resolution {args.resolution}, {args.num} samples per type")
     print()
     print("| cloth | method | trials | s/trial mean | s/trial median | of which sim [s] | "
-          "stretched | grasp success | coverage mean | failures |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "CPU s/trial | stretched | grasp success | coverage mean | failures |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
-        print(f"| {r[0]} | {r[1]} | {r[2]} | {r[3]:.2f} | {r[4]:.2f} | {r[5]:.2f} | {r[6]} | "
-              f"{r[7]:.2f} | {r[8]:.3f} | {r[9]} |")
+        print(f"| {r[0]} | {r[1]} | {r[2]} | {r[3]:.2f} | {r[4]:.2f} | {r[5]:.2f} | {r[6]:.2f} | "
+              f"{r[7]} | {r[8]:.2f} | {r[9]:.3f} | {r[10]} |")
 
 
 if __name__ == "__main__":

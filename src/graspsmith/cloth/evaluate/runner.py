@@ -146,6 +146,8 @@ class TrialRecord:
         proposal: the two poses (position, rotation).
         wall_time: seconds spent on the trial.
         sim_time: of which in the engine's lift-and-stretch [s] (0 when not lifted).
+        cpu_time: CPU seconds of this process during the trial (all threads; less sensitive
+            to other load on the machine than ``wall_time``).
     """
 
     sample_id: str
@@ -166,6 +168,7 @@ class TrialRecord:
     gripper_positions: list | None = None
     wall_time: float = 0.0
     sim_time: float = 0.0
+    cpu_time: float = 0.0
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -252,6 +255,12 @@ def run_trial(method: GraspMethod, sample: EvalSample, cfg: EvalCfg, engine=None
         engine: the cloth engine (``grasp_lift_stretch``); created from ``cfg.engine`` on
             first need when None.
     """
+    c0 = time.process_time()
+    out = _run_trial(method, sample, cfg, engine)
+    return replace(out, record=replace(out.record, cpu_time=time.process_time() - c0))
+
+
+def _run_trial(method: GraspMethod, sample: EvalSample, cfg: EvalCfg, engine=None) -> TrialOutcome:
     t0 = time.perf_counter()
     base: dict[str, Any] = {"sample_id": sample.sample_id, "method": method.name}
     if sample.state is None:
