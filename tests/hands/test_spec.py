@@ -1,0 +1,120 @@
+"""Hand metadata: registry names, YAML validation errors, user hands by path."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+import yaml
+
+from graspsmith.errors import AssetNotFoundError, HandModelError, UnknownHandError
+from graspsmith.hands import HandSpec, list_hands, load_hand, load_hand_spec
+from graspsmith.hands.registry import SPEC_DIR
+
+ALLEGRO_YAML = SPEC_DIR / "allegro.yaml"
+
+
+def test_unknown_hand_lists_names():
+    with pytest.raises(UnknownHandError) as exc:
+        load_hand("allegro_v9")
+    msg = str(exc.value)
+    assert "allegro_v9" in msg
+    for name in list_hands():
+        assert name in msg
+
+
+@pytest.mark.parametrize("name", list_hands())
+def test_packaged_specs_validate(name):
+    spec = load_hand_spec(SPEC_DIR / f"{name}.yaml")
+    assert isinstance(spec, HandSpec) and spec.name == name
+    assert set(spec.grasp_links("pinch")) <= set(spec.grasp_links("precision")) <= set(spec.grasp_links("power"))
+
+
+def _write(tmp_path: Path, data: dict, name: str = "hand.yaml") -> Path:
+    p = tmp_path / name
+    p.write_text(yaml.safe_dump(data))
+    return p
+
+
+def _allegro_raw() -> dict:
+    return yaml.safe_load(ALLEGRO_YAML.read_text())
+
+
+@pytest.mark.parametrize(
+    ("edit", "field"),
+    [
+        (lambda r: r["contact_links"].__setitem__("palm", -2), "contact_links.palm"),
+        (lambda r: r.pop("root_body"), "root_body"),
+        (lambda r: r["palm"].__setitem__("up", [1, 0]), "palm.up"),
+        (lambda r: r["palm"].__setitem__("up", [2, 0, 0]), "palm.up"),  # parallel to approach
+        (lambda r: r.__setitem__("grasp_types", {"pinch": ["no_such_link"]}), "grasp_types.pinch"),
+        (lambda r: r.__setitem__("colour", "red"), "colour"),
+        (lambda r: r["default_q"].__setitem__("ffj1", "bent"), "default_q.ffj1"),
+        (lambda r: r.__setitem__("couplings", [{"joint": "ffj3"}]), "couplings[0]"),
+    ],
+)
+def test_broken_yaml_names_file_and_field(tmp_path, edit, field):
+    raw = _allegro_raw()
+    edit(raw)
+    p = _write(tmp_path, raw)
+    with pytest.raises(HandModelError) as exc:
+        load_hand_spec(p)
+    assert str(p) in str(exc.value) and field in str(exc.value)
+
+
+@pytest.mark.parametrize(
+    ("edit", "field"),
+    [
+        (lambda r: r["contact_links"].__setitem__("no_such_link", 4), "contact_links"),
+        (lambda r: r.__setitem__("root_body", "wrist"), "root_body"),
+        (lambda r: r["default_q"].__setitem__("ffj1", 9.0), "default_q.ffj1"),
+        (lambda r: r["fingers"].__setitem__("index", ["ffj9"]), "fingers.index"),
+        (lambda r: r.__setitem__("drop_equalities", ["nope"]), "drop_equalities"),
+    ],
+)
+def test_inconsistent_yaml_names_file_and_field(tmp_path, edit, field):
+    raw = _allegro_raw()
+    edit(raw)
+    p = _write(tmp_path, raw, name=f"bad_{field.replace('.', '_')}.yaml")
+    with pytest.raises(HandModelError) as exc:
+        load_hand(p)
+    assert str(p) in str(exc.value) and field in str(exc.value)
+
+
+def test_not_yaml_and_missing_file(tmp_path):
+    p = tmp_path / "x.yaml"
+    p.write_text("name: [unclosed\n")
+    with pytest.raises(HandModelError, match="not valid YAML"):
+        load_hand_spec(p)
+    with pytest.raises(HandModelError, match="not found"):
+        load_hand_spec(tmp_path / "missing.yaml")
+
+
+def test_missing_package_is_reported(tmp_path):
+    raw = _allegro_raw()
+    raw["model"]["package"] = "no_such_pkg_graspsmith"
+    with pytest.raises(AssetNotFoundError, match="no_such_pkg_graspsmith"):
+        load_hand(_write(tmp_path, raw))
+
+
+def test_user_mjcf_by_relative_path(tmp_path):
+    """A user's own file next to (or relative to) the YAML; candidates sampled automatically."""
+    base = load_hand("robotiq_2f140")
+    rel = os.path.relpath(base.model_path, tmp_path)
+    raw = {
+        "name": "my_gripper",
+        "model": {"path": rel},
+        "angle": "radian",
+        "root_body": "right_gripper",
+        "contact_links": {"left_inner_finger": 8, "right_inner_finger": 8},
+        "palm": {"link": "right_gripper", "approach": [0, 0, -1], "up": [0, 1, 0]},
+    }
+    hand = load_hand(_write(tmp_path, raw, "my_gripper.yaml"))
+    assert hand.name == "my_gripper"
+    assert hand.source["package"] is None and Path(hand.source["file"]) == base.model_path
+    assert hand.n_candidates == 16
+    # no user couplings: the two outer knuckles stay independent here (2 DoF)
+    assert hand.n_dof == 2
+    with pytest.raises(HandModelError, match="precision"):
+        hand.candidate_mask("precision")
