@@ -244,3 +244,12 @@ def test_cli_on_stored_samples(tmp_path, towel):
     assert json.loads((out / "metrics.json").read_text())["coverage_mean"] == m["coverage_mean"]
     assert len((out / "trials.jsonl").read_text().splitlines()) == 2
     assert unfolded_area_ratio(st.vertices, towel.faces, towel.flat_area) == pytest.approx(1.0, abs=0.02)
+
+
+def test_safe_ids_are_file_names_and_distinct():
+    from graspsmith.cloth.evaluate.runner import safe_id
+
+    assert safe_id("sample_000001") == "sample_000001"
+    a, b = safe_id("towel/sample_1"), safe_id("towel_sample_1")
+    assert a != b
+    assert "/" not in a and a.startswith("towel_sample_1-")

@@ -235,8 +235,16 @@ class LazyEngine:
 
 
 def safe_id(sample_id: str) -> str:
-    """A file-name-safe version of a sample id (non [A-Za-z0-9._-] runs -> '_')."""
-    s = _SAFE.sub("_", str(sample_id)).strip("._") or "sample"
+    """A file-name-safe, collision-free version of a sample id.
+
+    Ids made only of ``[A-Za-z0-9._-]`` are kept; otherwise the unsafe runs become ``_`` and
+    a CRC32 of the original id is appended (``towel/sample_000003`` ->
+    ``towel_sample_000003-1a2b3c4d``), so ``a/b`` and ``a_b`` stay apart.
+    """
+    sid = str(sample_id)
+    s = _SAFE.sub("_", sid).strip("._") or "sample"
+    if s != sid:
+        s = f"{s}-{zlib.crc32(sid.encode()):08x}"
     return s
 
 
