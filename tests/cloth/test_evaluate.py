@@ -206,6 +206,7 @@ def test_end_to_end_flat_towel_oracle_beats_random(tmp_path, towel):
     r = oracle.records[0]
     assert r.status == "ok", r.reason
     assert r.stretched
+    assert r.target_captured == [True, True]
     assert {tuple(sorted(r.labels))} <= {("C1", "C2"), ("C2", "C3"), ("C3", "C4"), ("C1", "C4")}
     rnd = evaluate(RandomMethod(), _flat_samples(towel, 3), cfg)
     rnd_cov = [x.coverage for x in rnd.records if x.status == "ok"]

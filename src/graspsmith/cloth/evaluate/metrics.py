@@ -4,6 +4,8 @@ Definitions (over the trials with ``status == "ok"``; the others are only counte
 
 * ``grasp_success_rate``: successful grasps / attempted grasps (two per trial);
 * ``both_grasps_success_rate``: trials where both arms' grasps succeeded / trials;
+* ``target_capture_rate``: grasps whose captured vertices include the method's target vertex
+  / attempted grasps (the thesis's stricter reading of grasp success);
 * ``coverage_*``: statistics of the per-trial coverage (after the stretch when both grasps
   succeeded, else of the unstretched state, see :mod:`.runner`);
 * ``coverage_stretched_mean``: mean coverage over the stretched trials only;
@@ -34,6 +36,7 @@ def _block(records: Sequence) -> dict:
     ok = [r for r in records if r.status == "ok"]
     arms = [s for r in ok for s in r.grasp_success]
     both = [all(r.grasp_success) for r in ok if r.grasp_success]
+    tgt = [t for r in ok for t in r.target_captured]
     stretched = [r.coverage for r in ok if r.stretched]
     reasons = Counter(x for r in ok for x in r.grasp_reasons if x)
     out = {
@@ -44,6 +47,7 @@ def _block(records: Sequence) -> dict:
         "n_errors": sum(r.status == "error" for r in records),
         "grasp_success_rate": float(np.mean(arms)) if arms else None,
         "both_grasps_success_rate": float(np.mean(both)) if both else None,
+        "target_capture_rate": float(np.mean(tgt)) if tgt else None,
         "n_stretched": len(stretched),
         "grasp_failure_reasons": dict(sorted(reasons.items())),
         "coverage_stretched_mean": float(np.mean(stretched)) if stretched else None,

@@ -138,6 +138,8 @@ class TrialRecord:
         grasp_success: per-arm success (2 bools; empty when not reached).
         grasp_reasons: per-arm failure reason ("" on success).
         n_captured: per-arm number of captured (pinned) vertices.
+        target_captured: per-arm: the method's target vertex is among the captured ones (the
+            thesis's success definition; always False for a target of -1).
         target_vertices, labels: what the method aimed at.
         coverage_before: coverage of the input state on the table plane.
         coverage: the trial's coverage (after the stretch, or ``coverage_before`` if not lifted).
@@ -158,6 +160,7 @@ class TrialRecord:
     grasp_success: list = field(default_factory=list)
     grasp_reasons: list = field(default_factory=list)
     n_captured: list = field(default_factory=list)
+    target_captured: list = field(default_factory=list)
     target_vertices: list = field(default_factory=list)
     labels: list = field(default_factory=list)
     coverage_before: float | None = None
@@ -289,6 +292,8 @@ def _run_trial(method: GraspMethod, sample: EvalSample, cfg: EvalCfg, engine=Non
             grasp_success=[bool(c.success) for c in checks],
             grasp_reasons=[c.reason for c in checks],
             n_captured=[int(len(c.captured)) for c in checks],
+            target_captured=[bool(c.success and int(t) in set(c.captured.tolist()))
+                             for t, c in zip(prop.target_vertices, checks, strict=True)],
             target_vertices=[int(i) for i in prop.target_vertices],
             labels=list(prop.labels), coverage_before=float(before), proposal=prop.to_dict(),
         )
