@@ -16,8 +16,11 @@ Optimality is judged on each method's γ against scipy's exact ``lsq_linear`` (B
 on the same float64 W: E(γ) = ‖Wγ‖² in float64 and E* the BVLS optimum.
 
 * abs gap = E(γ) − E* (can be < 0 only if γ leaves the bounds);
-* rel gap = abs gap / E*, over problems with E* > 1e-6 (non-force-closure);
-* closure E: max E(γ) over problems with E* ≤ 1e-6 (force-closure: E* = 0);
+* rel gap = |abs gap| / E*, over problems with E* > 1e-10 (not force closure);
+* closure E: max E(γ) over problems with E* ≤ 1e-10 (force closure, E* = 0 up to BVLS
+  round-off);
+* E_fc err: max relative error of the energy itself,
+  |E_fc(γ) − E_fc(γ*)| / E_fc(γ*) = ½|E(γ) − E*| / (½E* + 0.01) (same rank term);
 * bound viol: max over i of max(l − γ_i, γ_i − u, 0).
 
 Run:  python benchmarks/bench_force_closure.py [--batches 32 256 1024] [--repeats 5]
@@ -26,6 +29,7 @@ Run:  python benchmarks/bench_force_closure.py [--batches 32 256 1024] [--repeat
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 
@@ -38,6 +42,7 @@ from graspsmith.rigid.energy.force_closure_cfg import ForceClosureCfg
 
 N_CONTACTS = 12
 RADIUS = 0.05  # [m]
+CLOSURE_EPS = 1e-10  # E* at or below this counts as force closure
 
 
 def make_grasps(B: int, seed: int = 0):
@@ -110,7 +115,7 @@ def gap_stats(W64: torch.Tensor, gamma: torch.Tensor, e_star: np.ndarray, cfg) -
     v = torch.einsum("bkn,bn->bk", W64, gamma)
     e = (v * v).sum(-1).numpy()
     abs_gap = e - e_star
-    nc = e_star > 1e-6
+    nc = e_star > CLOSURE_EPS
     viol = torch.clamp(torch.maximum(cfg.lower - gamma, gamma - cfg.upper), min=0).amax(-1)
     return {
         "abs_med": float(np.median(abs_gap)),
@@ -119,6 +124,11 @@ def gap_stats(W64: torch.Tensor, gamma: torch.Tensor, e_star: np.ndarray, cfg) -
         "rel_med": float(np.median(np.abs(abs_gap[nc]) / e_star[nc])) if nc.any() else float("nan"),
         "closure_max": float(np.max(e[~nc])) if (~nc).any() else float("nan"),
         "viol": float(viol.max()),
+        "efc_err": float(
+            np.max(
+                cfg.qp_value_factor * np.abs(abs_gap) / (cfg.qp_value_factor * e_star + cfg.offset)
+            )
+        ),
         "n_closure": int((~nc).sum()),
     }
 
@@ -154,11 +164,15 @@ def main() -> None:
             )
         )
 
-    print(f"torch {torch.__version__}, threads {torch.get_num_threads()}, repeats {args.repeats}")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(
+        f"torch {torch.__version__}, threads {torch.get_num_threads()}, repeats {args.repeats}, "
+        f"cpus {os.cpu_count()}, load avg (1 min) {load:.1f}"
+    )
     hdr = (
         f"{'B':>5} {'method':>6} {'fwd+bwd ms':>11} {'speed-up':>8} {'abs gap med':>12} "
         f"{'|abs gap| max':>13} {'rel gap med':>11} {'rel gap max':>11} {'closure E max':>13} "
-        f"{'bound viol':>10}"
+        f"{'E_fc err':>9} {'bound viol':>10}"
     )
     print(hdr)
     for B, t_o, t_q, s_o, s_q, res in rows:
@@ -166,7 +180,7 @@ def main() -> None:
             print(
                 f"{B:>5} {name:>6} {1e3 * t:>11.1f} {t_q / t:>8.1f} {s['abs_med']:>12.2e} "
                 f"{s['abs_max']:>13.2e} {s['rel_med']:>11.2e} {s['rel_max']:>11.2e} "
-                f"{s['closure_max']:>13.2e} {s['viol']:>10.2e}"
+                f"{s['closure_max']:>13.2e} {s['efc_err']:>9.1e} {s['viol']:>10.2e}"
             )
         print(
             f"      ours: {s_o['n_closure']}/{B} force-closure problems, IPM iterations "

@@ -39,7 +39,7 @@ def test_matches_scipy_value_and_solution():
     res = solve_box_lsq(W, LO, HI)
     e_star, x_star = scipy_exact(W)
     assert bool(res.converged.all())
-    torch.testing.assert_close(res.value, e_star, rtol=1e-8, atol=1e-11)
+    torch.testing.assert_close(res.value, e_star, rtol=1e-10, atol=1e-12)
     # certificate brackets the independent optimum
     assert bool((res.lower_bound <= e_star + 1e-10 * (1 + e_star)).all())
     assert bool((res.value >= e_star - 1e-10 * (1 + e_star)).all())
@@ -53,7 +53,7 @@ def test_kkt_conditions_at_solution():
     W = random_wrench_like(32)
     res = solve_box_lsq(W, LO, HI, tol_rel=1e-12, tol_abs=1e-18)
     x = res.gamma
-    assert bool(((x > LO) & (x < HI)).all()), "iterates stay strictly inside the box"
+    assert bool(((x >= LO) & (x <= HI)).all()), "the solution is feasible"
     grad = 2 * torch.einsum("bkn,bk->bn", W, torch.einsum("bkn,bn->bk", W, x))
     scale = grad.abs().amax(-1, keepdim=True).clamp_min(1e-2)
     at_lo = (x - LO) < 1e-6

@@ -74,8 +74,8 @@ class ForceClosureCfg:
     rank_reduction: RankReduction = "geomean"
     rank_weight: float = 0.1
     sigma_floor: float = 1e-12
-    tol_rel: float = 1e-10
-    tol_abs: float = 1e-12
+    tol_rel: float = 1e-9
+    tol_abs: float = 1e-11
     max_iter: int = 60
     tdg_n_directions: int = 1000
     tdg_energy_scale: float = 100.0

@@ -38,6 +38,11 @@ _LOG = logging.getLogger(__name__)
 
 #: Fraction of the distance to the boundary that an interior-point step may travel.
 STEP_TO_BOUNDARY = 0.995
+#: One step of iterative refinement after each Woodbury solve.
+REFINE = True
+#: The polish snaps a variable to a bound when its slack is below its dual and below this
+#: fraction of the box width.
+POLISH_SNAP = 1e-3
 
 
 @dataclass(frozen=True)
@@ -47,7 +52,7 @@ class BoxLsqResult:
     All tensors are float64 (bool/int64 where noted) on the device of ``W``, without grad.
 
     Attributes:
-        gamma: (B, n) the minimiser γ, strictly inside the bounds.
+        gamma: (B, n) the minimiser γ, within the bounds.
         value: (B,) ``‖W γ‖²`` at the returned γ (an upper bound on E*).
         lower_bound: (B,) a certified lower bound on E* (weak duality, ≥ 0).
         gap: (B,) ``value − lower_bound`` ≥ E(γ) − E*: the certified suboptimality.
@@ -79,11 +84,21 @@ def _bounds(bound: float | torch.Tensor, B: int, n: int, like: torch.Tensor, nam
         ) from exc
 
 
+def _mv(W: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+    """(B, m, n) @ (B, n) -> (B, m)."""
+    return torch.bmm(W, x.unsqueeze(-1)).squeeze(-1)
+
+
+def _mtv(W: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+    """(B, m, n)ᵀ @ (B, m) -> (B, n)."""
+    return torch.bmm(v.unsqueeze(1), W).squeeze(1)
+
+
 def _certificate(W, gamma, lower, upper):
     """``value = ‖Wγ‖²`` and the dual lower bound on E*; W (B,6,n), gamma (B,n)."""
-    v = torch.einsum("bkn,bn->bk", W, gamma)  # (B, 6)
+    v = _mv(W, gamma)  # (B, 6)
     value = (v * v).sum(-1)
-    a = torch.einsum("bkn,bk->bn", W, v)  # (B, n) = Wᵀv
+    a = _mtv(W, v)  # (B, n) = Wᵀv
     m = torch.minimum(a * lower, a * upper).sum(-1)
     bound = torch.where(
         value > 0, m.clamp_min(0) ** 2 / value.clamp_min(1e-300), torch.zeros_like(m)
@@ -96,9 +111,10 @@ def solve_box_lsq(
     lower: float | torch.Tensor = 1.0,
     upper: float | torch.Tensor = 21.0,
     *,
-    tol_rel: float = 1e-10,
-    tol_abs: float = 1e-12,
+    tol_rel: float = 1e-9,
+    tol_abs: float = 1e-11,
     max_iter: int = 60,
+    polish: bool = True,
 ) -> BoxLsqResult:
     """Solve ``min ‖W γ‖² s.t. lower ≤ γ ≤ upper`` for a batch, to a certified tolerance.
 
@@ -111,6 +127,8 @@ def solve_box_lsq(
         tol_rel: relative tolerance on the certified gap (dimensionless).
         tol_abs: absolute tolerance on the certified gap, in units of ‖Wγ‖².
         max_iter: iteration cap; problems not converged by then get ``converged = False``.
+        polish: finish with one batched active-set polish step (kept per problem only where
+            it lowers the certified gap).
 
     Returns:
         :class:`BoxLsqResult`. Never raises for non-finite values inside W: those problems
@@ -137,65 +155,59 @@ def solve_box_lsq(
     W = torch.where(finite[:, None, None], W, torch.zeros_like(W))
     eye = torch.eye(m, dtype=W.dtype, device=W.device)
 
+    # State: x, slacks s1 = x − lo and s2 = hi − x kept as separate variables (so that they
+    # can shrink far below the float64 resolution of x near a bound), duals z1, z2 > 0.
     # Start in the middle of the box; duals balance the initial gradient so that the dual
     # residual starts at zero and complementarity carries the whole initial gap.
     width = hi - lo
     x = lo + 0.5 * width
-    g = torch.einsum("bkn,bk->bn", W, torch.einsum("bkn,bn->bk", W, x))  # WᵀW x
+    s1 = 0.5 * width
+    s2 = 0.5 * width
+    g = _mtv(W, _mv(W, x))  # WᵀW x
     scale = g.abs().amax(-1, keepdim=True).clamp_min(1.0)
     z1 = g.clamp_min(0) + scale
     z2 = (-g).clamp_min(0) + scale
+    state = torch.stack([x, s1, s2, z1, z2], 0)  # (5, B, n)
     iters = torch.zeros(B, dtype=torch.int64, device=W.device)
     active = finite.clone()
     value, bound = _certificate(W, x, lo, hi)
-    best_x, best_value, best_bound = x.clone(), value.clone(), bound.clone()
-    best_z1, best_z2 = z1.clone(), z2.clone()
-    best_gap = value - bound
+    best = state.clone()
+    best_value, best_bound = value.clone(), bound.clone()
     for it in range(max_iter):
-        conv = (value - bound) <= tol_abs + tol_rel * value
+        conv = (best_value - best_bound) <= tol_abs + tol_rel * best_value
         active = active & ~conv
         if not bool(active.any()):
             break
         idx = active.nonzero().squeeze(-1)
-        Wa, xa, z1a, z2a, loa, hia = W[idx], x[idx], z1[idx], z2[idx], lo[idx], hi[idx]
-        xn, z1n, z2n = _mehrotra_step(Wa, xa, z1a, z2a, loa, hia, eye)
-        vn, bn = _certificate(Wa, xn, loa, hia)
-        # A step that left the interior or went non-finite (round-off at a tolerance below
-        # what float64 can certify) is rejected and the problem stops at its last iterate.
-        ok = (
-            torch.isfinite(vn)
-            & torch.isfinite(bn)
-            & ((xn - loa) > 0).all(-1)
-            & ((hia - xn) > 0).all(-1)
-            & (z1n > 0).all(-1)
-            & (z2n > 0).all(-1)
-        )
+        Wa, loa, hia = W[idx], lo[idx], hi[idx]
+        new = _mehrotra_step(Wa, state[:, idx], loa, hia, eye)
+        vn, bn = _certificate(Wa, new[0].clamp(loa, hia), loa, hia)
+        # A step that went non-finite or non-positive (round-off far below what float64 can
+        # certify) is rejected and the problem stops at its best iterate.
+        ok = torch.isfinite(vn) & torch.isfinite(bn) & (new[1:] > 0).flatten(-1).all(0).all(-1)
+        ok = ok & torch.isfinite(new).all(0).all(-1)
         if not bool(ok.all()):
             active = active.index_fill(0, idx[~ok], False)
-            idx, xn, z1n, z2n, vn, bn = idx[ok], xn[ok], z1n[ok], z2n[ok], vn[ok], bn[ok]
-        x = x.index_copy(0, idx, xn)
-        z1 = z1.index_copy(0, idx, z1n)
-        z2 = z2.index_copy(0, idx, z2n)
+            idx, new, vn, bn = idx[ok], new[:, ok], vn[ok], bn[ok]
+        state = state.index_copy(1, idx, new)
         iters = iters.index_add(0, idx, torch.ones_like(idx))
-        value = value.index_copy(0, idx, vn)
-        bound = bound.index_copy(0, idx, bn)
         # Keep the iterate with the smallest certified gap (the IPM is not monotone in it).
-        better = (vn - bn) <= best_gap[idx]
+        better = (vn - bn) <= (best_value - best_bound)[idx]
         bi = idx[better]
-        best_x = best_x.index_copy(0, bi, xn[better])
-        best_z1 = best_z1.index_copy(0, bi, z1n[better])
-        best_z2 = best_z2.index_copy(0, bi, z2n[better])
-        best_gap = best_gap.index_copy(0, bi, (vn - bn)[better])
+        best = best.index_copy(1, bi, new[:, better])
         best_value = best_value.index_copy(0, bi, vn[better])
         best_bound = best_bound.index_copy(0, bi, bn[better])
         _LOG.debug("box-lsq iter %d: %d active", it, idx.numel())
 
-    x, z1, z2, value, bound = best_x, best_z1, best_z2, best_value, best_bound
+    x, s1, s2, z1, z2 = best.unbind(0)
+    x = x.clamp(lo, hi)
+    value, bound = best_value, best_bound
+    if polish:
+        x, value, bound = _polish(W, x, s1, s2, z1, z2, lo, hi, value, bound)
     gap = value - bound
     converged = finite & (gap <= tol_abs + tol_rel * value)
-    Qx = torch.einsum("bkn,bk->bn", W, torch.einsum("bkn,bn->bk", W, x))
-    rd = (Qx - z1 + z2).abs().amax(-1)
-    comp = torch.maximum((x - lo) * z1, (hi - x) * z2).amax(-1)
+    rd = (_mtv(W, _mv(W, x)) - z1 + z2).abs().amax(-1)
+    comp = torch.maximum(s1 * z1, s2 * z2).amax(-1)
     kkt = torch.maximum(rd, comp)
     nan = torch.full_like(value, float("nan"))
     if not bool(finite.all()):
@@ -212,62 +224,87 @@ def solve_box_lsq(
     )
 
 
-def _mehrotra_step(W, x, z1, z2, lo, hi, eye):
-    """One predictor-corrector iteration for min ½γᵀWᵀWγ on the box; all (b, ...) float64."""
-    s1 = x - lo
-    s2 = hi - x
-    Wx = torch.einsum("bkn,bn->bk", W, x)
-    rd = torch.einsum("bkn,bk->bn", W, Wx) - z1 + z2  # dual residual
+def _polish(W, x, s1, s2, z1, z2, lo, hi, value, bound):
+    """Active-set polish of an interior-point iterate.
+
+    Variables whose slack is below their dual (and small) are snapped to that bound; the
+    others are moved by the minimum-norm correction that makes the least-squares residual
+    stationary on them (``torch.linalg.lstsq``, gelsd). The polished point is kept per
+    problem only if it is inside the box and its certified gap is smaller.
+    """
+    width = hi - lo
+    at_lo = (s1 < z1) & (s1 < POLISH_SNAP * width)
+    at_hi = (s2 < z2) & (s2 < POLISH_SNAP * width) & ~at_lo
+    free = ~(at_lo | at_hi)
+    x_snap = torch.where(at_lo, lo, torch.where(at_hi, hi, x))
+    WF = W * free[:, None, :].to(W.dtype)
+    r = -_mv(W, x_snap)
+    delta = torch.linalg.lstsq(WF, r.unsqueeze(-1), driver="gelsd").solution.squeeze(-1)
+    xp = torch.where(free, x_snap + delta, x_snap)
+    vp, bp = _certificate(W, xp, lo, hi)
+    inside = ((xp >= lo) & (xp <= hi)).all(-1)
+    take = inside & torch.isfinite(vp) & torch.isfinite(bp) & ((vp - bp) < (value - bound))
+    return (
+        torch.where(take[:, None], xp, x),
+        torch.where(take, vp, value),
+        torch.where(take, bp, bound),
+    )
+
+
+def _mehrotra_step(W, state, lo, hi, eye):
+    """One predictor-corrector iteration for min ½γᵀWᵀWγ s.t. γ − s1 = lo, γ + s2 = hi.
+
+    ``state`` is (5, b, n): x, s1, s2, z1, z2 (float64); returns the next state.
+    """
+    x, s1, s2, z1, z2 = state.unbind(0)
+    rp1 = x - s1 - lo  # primal residuals (≈ 0: round-off only)
+    rp2 = x + s2 - hi
+    rd = _mtv(W, _mv(W, x)) - z1 + z2  # dual residual
     n2 = 2 * x.shape[-1]
     mu = ((s1 * z1).sum(-1) + (s2 * z2).sum(-1)) / n2  # (b,)
     dinv = 1.0 / (z1 / s1 + z2 / s2)  # (b, n)
     Wd = W * dinv[:, None, :]
-    M = eye + torch.einsum("bkn,bjn->bkj", Wd, W)  # I + W D⁻¹ Wᵀ, SPD ≥ I
+    M = eye + torch.bmm(Wd, W.transpose(1, 2))  # I + W D⁻¹ Wᵀ, SPD ≥ I
     L, _ = torch.linalg.cholesky_ex(M)
 
-    def solve(r):  # (WᵀW + D) dx = r, Woodbury + one refinement step
+    def solve(r):  # (WᵀW + D) dx = r by Woodbury, plus one refinement step
         def once(rr):
             y = dinv * rr
-            t = torch.einsum("bkn,bn->bk", W, y)
-            c = torch.cholesky_solve(t.unsqueeze(-1), L).squeeze(-1)
-            return y - dinv * torch.einsum("bkn,bk->bn", W, c)
+            c = torch.cholesky_solve(_mv(W, y).unsqueeze(-1), L).squeeze(-1)
+            return y - dinv * _mtv(W, c)
 
         dx = once(r)
-        res = r - torch.einsum("bkn,bk->bn", W, torch.einsum("bkn,bn->bk", W, dx)) - dx / dinv
+        if not REFINE:
+            return dx
+        res = r - _mtv(W, _mv(W, dx)) - dx / dinv
         return dx + once(res)
 
-    def step_len(s, ds):
-        ratio = torch.where(ds < 0, -s / ds, torch.full_like(s, float("inf")))
-        return ratio.amin(-1)
+    def direction(rc1, rc2):
+        dx = solve(-rd + (rc1 - z1 * rp1) / s1 - (rc2 + z2 * rp2) / s2)
+        ds1 = dx + rp1
+        ds2 = -dx - rp2
+        dz1 = (rc1 - z1 * ds1) / s1
+        dz2 = (rc2 - z2 * ds2) / s2
+        return dx, ds1, ds2, dz1, dz2
+
+    def max_step(ds1, ds2, dz1, dz2):
+        def one(v, dv):
+            return torch.where(dv < 0, -v / dv, torch.full_like(v, float("inf"))).amin(-1)
+
+        return torch.stack([one(s1, ds1), one(s2, ds2), one(z1, dz1), one(z2, dz2)], -1).amin(-1)
 
     # Predictor (affine scaling): targets s∘z = 0.
-    r1, r2 = -s1 * z1, -s2 * z2
-    dx = solve(-rd + r1 / s1 - r2 / s2)
-    dz1 = (r1 - z1 * dx) / s1
-    dz2 = (r2 + z2 * dx) / s2
-    a = (
-        torch.stack([step_len(s1, dx), step_len(s2, -dx), step_len(z1, dz1), step_len(z2, dz2)], -1)
-        .amin(-1)
-        .clamp(max=1.0)[:, None]
-    )
+    dx, ds1, ds2, dz1, dz2 = direction(-s1 * z1, -s2 * z2)
+    a = max_step(ds1, ds2, dz1, dz2).clamp(max=1.0)[:, None]
     mu_aff = (
-        ((s1 + a * dx) * (z1 + a * dz1)).sum(-1) + ((s2 - a * dx) * (z2 + a * dz2)).sum(-1)
+        ((s1 + a * ds1) * (z1 + a * dz1)).sum(-1) + ((s2 + a * ds2) * (z2 + a * dz2)).sum(-1)
     ) / n2
     sigma = (mu_aff / mu).clamp(0, 1) ** 3
     # Corrector: centring σμ plus the second-order Mehrotra term.
     smu = (sigma * mu)[:, None]
-    r1 = smu - s1 * z1 - dx * dz1
-    r2 = smu - s2 * z2 + dx * dz2
-    dx = solve(-rd + r1 / s1 - r2 / s2)
-    dz1 = (r1 - z1 * dx) / s1
-    dz2 = (r2 + z2 * dx) / s2
-    a = (
-        STEP_TO_BOUNDARY
-        * torch.stack(
-            [step_len(s1, dx), step_len(s2, -dx), step_len(z1, dz1), step_len(z2, dz2)], -1
-        ).amin(-1)
-    ).clamp(max=1.0)[:, None]
-    return x + a * dx, z1 + a * dz1, z2 + a * dz2
+    dx, ds1, ds2, dz1, dz2 = direction(smu - s1 * z1 - ds1 * dz1, smu - s2 * z2 - ds2 * dz2)
+    a = (STEP_TO_BOUNDARY * max_step(ds1, ds2, dz1, dz2)).clamp(max=1.0)[:, None]
+    return torch.stack([x + a * dx, s1 + a * ds1, s2 + a * ds2, z1 + a * dz1, z2 + a * dz2], 0)
 
 
 def box_lsq_value(
@@ -275,8 +312,8 @@ def box_lsq_value(
     lower: float | torch.Tensor = 1.0,
     upper: float | torch.Tensor = 21.0,
     *,
-    tol_rel: float = 1e-10,
-    tol_abs: float = 1e-12,
+    tol_rel: float = 1e-9,
+    tol_abs: float = 1e-11,
     max_iter: int = 60,
 ) -> torch.Tensor:
     """Differentiable optimal value ``E*(W) = min_{lower≤γ≤upper} ‖Wγ‖²``.
@@ -294,7 +331,7 @@ def box_lsq_value(
     """
     res = solve_box_lsq(W, lower, upper, tol_rel=tol_rel, tol_abs=tol_abs, max_iter=max_iter)
     gamma = res.gamma.to(W.dtype)
-    v = torch.einsum("bkn,bn->bk", W, gamma)
+    v = _mv(W, gamma)
     return (v * v).sum(-1)
 
 
