@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -170,7 +171,7 @@ def load_object(
     """
     cfg = cfg or ObjectCfg()
     if scale is not None:
-        cfg = ObjectCfg(**{**cfg.__dict__, "scale": scale})  # re-validates the scale
+        cfg = dataclasses.replace(cfg, scale=scale)  # re-validates the scale
     tcfg = tensor_cfg or TensorCfg()
     res = resolve_object(spec)
     source = res.source_path or res.object_id
