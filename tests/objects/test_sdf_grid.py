@@ -78,3 +78,19 @@ def test_grid_index_layout_matches_points(sphere_obj):
     k, j, i = 3, 7, 11
     p = torch.as_tensor(g.origin + g.voxel * np.array([i, j, k]))[None]
     torch.testing.assert_close(g.query(p), torch.tensor([g.values[k, j, i]], dtype=torch.float64))
+
+
+def test_grid_error_on_ycb_mesh_near_surface():
+    """Stated tolerance on a real scan: |grid - exact| < 0.6 voxel (max) and < 0.05 voxel (mean)
+    for points within 5 mm of the surface (measured: max 0.45, mean 0.03 voxel)."""
+    obj = load_object("ycb:011_banana", cfg=None)
+    g = obj.sdf_grid(SdfGridCfg(resolution=48, padding=0.02))
+    gen = torch.Generator().manual_seed(0)
+    p = obj.surface_points.double() + 0.004 * torch.randn(
+        2500, 3, generator=gen, dtype=torch.float64
+    )
+    exact = obj.signed_distance(p).distance
+    err = (g.query(p) - exact)[exact.abs() < 0.005].abs()
+    assert err.numel() > 1000
+    assert err.max() < 0.6 * g.voxel, (err.max() / g.voxel).item()
+    assert err.mean() < 0.05 * g.voxel, (err.mean() / g.voxel).item()
