@@ -47,12 +47,14 @@ class HandFK:
         Returns:
             (B, N, 3) points in the object/world frame [m].
         """
-        R = self.link_rot[:, link_index]  # (B, N, 3, 3)
-        return (R @ local[None, :, :, None]).squeeze(-1) + self.link_pos[:, link_index]
+        R = torch.index_select(self.link_rot, 1, link_index)  # (B, N, 3, 3)
+        p = torch.index_select(self.link_pos, 1, link_index)
+        return (R @ local[None, :, :, None]).squeeze(-1) + p
 
     def rotate(self, link_index: torch.Tensor, local: torch.Tensor) -> torch.Tensor:
         """Rotate (N, 3) link-frame directions to the world: (B, N, 3)."""
-        return (self.link_rot[:, link_index] @ local[None, :, :, None]).squeeze(-1)
+        R = torch.index_select(self.link_rot, 1, link_index)
+        return (R @ local[None, :, :, None]).squeeze(-1)
 
 
 def _quat_to_mat_np(q: np.ndarray) -> np.ndarray:
@@ -114,12 +116,9 @@ class KinematicTree:
                 ref[j] = m.qpos0[int(m.jnt_qposadr[j])]
         self.n_joints = J
         self.levels: list[torch.Tensor] = []
-        self.level_parents: list[torch.Tensor] = []
         for dlev in range(1, max(depth) + 1):
             idx = [i for i in range(L) if depth[i] == dlev]
             self.levels.append(torch.tensor(idx, dtype=torch.long, device=tensor_cfg.kw["device"]))
-            self.level_parents.append(torch.tensor([self.parent[i] for i in idx], dtype=torch.long,
-                                                   device=tensor_cfg.kw["device"]))
         kw = tensor_cfg.kw
         self._R0 = torch.tensor(R0, **kw)
         self._p0 = torch.tensor(p0, **kw)
@@ -130,13 +129,16 @@ class KinematicTree:
         self._ref = torch.tensor(ref, **kw)
         self._K = self._skew(self._axis)  # (L, S, 3, 3)
         self._KK = self._K @ self._K
-        self._has_root_joints = int(m.body_jntnum[root_body]) > 0
+        self._ref_slots = self._ref[self._slot_j]  # (L, S)
+        self._eye = torch.eye(3, **kw)
+        self._any_slide = bool(is_slide.any())
         order = [0] + [i for lev in self.levels for i in lev.tolist()]
         pos_in_cat = {link: k for k, link in enumerate(order)}
         dev = kw["device"]
-        self._level_parents_cat = [
-            torch.tensor([pos_in_cat[self.parent[i]] for i in lev.tolist()], dtype=torch.long, device=dev)
-            for lev in self.levels
+        prev = [[0]] + [lev.tolist() for lev in self.levels]
+        self._level_parents_prev = [
+            torch.tensor([prev[d].index(self.parent[i]) for i in lev.tolist()], dtype=torch.long, device=dev)
+            for d, lev in enumerate(self.levels)
         ]
         self._inv_order = torch.tensor([pos_in_cat[i] for i in range(L)], dtype=torch.long, device=dev)
 
@@ -146,28 +148,24 @@ class KinematicTree:
         zero = torch.zeros_like(x)
         return torch.stack([zero, -z, y, z, zero, -x, -y, x, zero], -1).reshape(a.shape[:-1] + (3, 3))
 
-    def _joint_transforms(self, joints: torch.Tensor, links: torch.Tensor):
-        """Compose the joint transforms of ``links``: (B, n, 3, 3), (B, n, 3) in body frame."""
+    def _joint_transforms(self, joints: torch.Tensor):
+        """Compose every link's joint transforms: (B, L, 3, 3), (B, L, 3) in the body frame."""
         B = joints.shape[0]
+        L, S = self._slot_j.shape
         jpad = torch.cat([joints, joints.new_zeros(B, 1)], dim=1)  # (B, J+1)
-        slots = self._slot_j[links]  # (n, S)
-        theta = jpad[:, slots] - self._ref[slots]  # (B, n, S)
-        K, KK = self._K[links], self._KK[links]  # (n, S, 3, 3)
-        slide = self._slide[links]  # (n, S)
-        hinge_theta = torch.where(slide, torch.zeros_like(theta), theta)
+        theta = torch.index_select(jpad, 1, self._slot_j.reshape(-1)).reshape(B, L, S) - self._ref_slots
+        K, KK = self._K, self._KK  # (L, S, 3, 3)
+        hinge_theta = torch.where(self._slide, torch.zeros_like(theta), theta) if self._any_slide else theta
         s = torch.sin(hinge_theta)[..., None, None]
         c = torch.cos(hinge_theta)[..., None, None]
-        eye = torch.eye(3, dtype=joints.dtype, device=joints.device)
-        Rj = eye + s * K + (1 - c) * KK  # (B, n, S, 3, 3)
-        anchor = self._anchor[links]  # (n, S, 3)
-        axis = self._axis[links]
+        Rj = self._eye + s * K + (1 - c) * KK  # (B, L, S, 3, 3)
         # hinge: p = a - R a ; slide: p = theta * axis
-        p_h = anchor - (Rj @ anchor[..., None]).squeeze(-1)
-        p_s = theta[..., None] * axis
-        pj = torch.where(slide[..., None], p_s, p_h)  # (B, n, S, 3)
+        pj = self._anchor - (Rj @ self._anchor[..., None]).squeeze(-1)
+        if self._any_slide:
+            pj = torch.where(self._slide[..., None], theta[..., None] * self._axis, pj)  # (B, L, S, 3)
         R = Rj[:, :, 0]
         p = pj[:, :, 0]
-        for k in range(1, Rj.shape[2]):
+        for k in range(1, S):
             p = p + (R @ pj[:, :, k, :, None]).squeeze(-1)
             R = R @ Rj[:, :, k]
         return R, p
@@ -188,25 +186,26 @@ class KinematicTree:
                 f"FK expects translation (B,3), rotation (B,3,3), joints (B,{self.n_joints}); got "
                 f"{tuple(translation.shape)}, {tuple(rotation.shape)}, {tuple(joints.shape)}"
             )
-        if self._has_root_joints:
-            root = torch.zeros(1, dtype=torch.long, device=translation.device)
-            Rj, pj = self._joint_transforms(joints, root)
-            R_root = rotation @ Rj[:, 0]
-            p_root = translation + (rotation @ pj[:, 0, :, None]).squeeze(-1)
-        else:
-            R_root, p_root = rotation, translation
-        # links are produced level by level and concatenated (concat order = self._order)
-        Rcat = R_root[:, None]
-        pcat = p_root[:, None]
-        for links, parents in zip(self.levels, self._level_parents_cat, strict=True):
-            Rp = Rcat[:, parents]  # (B, n, 3, 3)
-            pp = pcat[:, parents]  # (B, n, 3)
-            Rb = Rp @ self._R0[links]
-            pb = pp + (Rp @ self._p0[links][..., None]).squeeze(-1)
-            Rj, pj = self._joint_transforms(joints, links)
-            Rcat = torch.cat([Rcat, Rb @ Rj], dim=1)
-            pcat = torch.cat([pcat, pb + (Rb @ pj[..., None]).squeeze(-1)], dim=1)
-        return HandFK(Rcat[:, self._inv_order], pcat[:, self._inv_order], joints)
+        # local transforms of every link at once: fixed offset, then its joints
+        Rj, pj = self._joint_transforms(joints)  # (B, L, 3, 3), (B, L, 3)
+        R_loc = self._R0 @ Rj
+        p_loc = self._p0 + (self._R0 @ pj[..., None]).squeeze(-1)
+        R_root = rotation @ R_loc[:, 0]
+        p_root = translation + (rotation @ p_loc[:, 0, :, None]).squeeze(-1)
+        # level by level; a link's parent is always in the previous level
+        Rs, ps = [R_root[:, None]], [p_root[:, None]]
+        for links, parents in zip(self.levels, self._level_parents_prev, strict=True):
+            # index_select: its backward (index_add) is much faster on CPU than advanced indexing
+            Rp = torch.index_select(Rs[-1], 1, parents)  # (B, n, 3, 3)
+            pp = torch.index_select(ps[-1], 1, parents)  # (B, n, 3)
+            Rl = torch.index_select(R_loc, 1, links)
+            pl = torch.index_select(p_loc, 1, links)
+            Rs.append(Rp @ Rl)
+            ps.append(pp + (Rp @ pl[..., None]).squeeze(-1))
+        Rcat = torch.cat(Rs, dim=1)  # (B, L, 3, 3) in level order
+        pcat = torch.cat(ps, dim=1)
+        return HandFK(torch.index_select(Rcat, 1, self._inv_order),
+                      torch.index_select(pcat, 1, self._inv_order), joints)
 
 
 __all__ = ["HandFK", "KinematicTree"]

@@ -1,0 +1,69 @@
+"""FK timing of a hand: ``python -m graspsmith.hands.bench allegro shadow --threads 2``.
+
+Times forward kinematics plus contact candidates (forward) and the same followed by a
+backward pass to root pose and joints (forward + backward), median of repeats, CPU.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+
+import torch
+
+from graspsmith.geometry.rotations import random_rotation
+from graspsmith.hands.registry import load_hand
+from graspsmith.tensor_cfg import TensorCfg
+
+
+def time_fk(name: str, batch: int, dtype: torch.dtype = torch.float32, repeats: int = 30,
+            backward: bool = False) -> tuple[float, float]:
+    """(median, min) wall time [ms] of one FK (+ candidates) call, optionally with backward.
+
+    The minimum is the better estimate on a machine shared with other jobs.
+    """
+    hand = load_hand(name, TensorCfg(dtype=dtype))
+    gen = torch.Generator().manual_seed(0)
+    q0 = hand.lower + (hand.upper - hand.lower) * torch.rand(batch, hand.n_dof, generator=gen, dtype=dtype)
+    R0 = random_rotation(batch, generator=gen, dtype=dtype)
+    t0 = torch.randn(batch, 3, generator=gen, dtype=dtype)
+    times = []
+    for k in range(repeats + 3):
+        q, R, t = (x.clone().requires_grad_(backward) for x in (q0, R0, t0))
+        start = time.perf_counter()
+        fk = hand.forward_kinematics(t, R, q)
+        pts, nrm = hand.contact_candidates(fk)
+        if backward:
+            (pts.sum() + nrm.sum() + fk.link_pos.sum()).backward()
+        if k >= 3:
+            times.append((time.perf_counter() - start) * 1e3)
+    return statistics.median(times), min(times)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("hands", nargs="+")
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--batches", type=int, nargs="+", default=[32, 1024])
+    ap.add_argument("--repeats", type=int, default=30)
+    args = ap.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    rows = []
+    for name in args.hands:
+        for b in args.batches:
+            fwd = time_fk(name, b, repeats=args.repeats)
+            bwd = time_fk(name, b, repeats=args.repeats, backward=True)
+            rows.append({
+                "hand": name, "batch": b, "dtype": "float32", "threads": args.threads,
+                "forward_median_ms": round(fwd[0], 2), "forward_min_ms": round(fwd[1], 2),
+                "forward_backward_median_ms": round(bwd[0], 2), "forward_backward_min_ms": round(bwd[1], 2),
+            })
+    sys.stdout.write(json.dumps(rows, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
