@@ -1,7 +1,8 @@
 """FK timing of a hand: ``python -m graspsmith.hands.bench allegro shadow --threads 2``.
 
-Times forward kinematics plus contact candidates (forward) and the same followed by a
-backward pass to root pose and joints (forward + backward), median of repeats, CPU.
+Times forward kinematics plus contact candidates (or link poses only, ``--fk-only``)
+(forward), and the same followed by a backward pass to root pose and joints
+(forward + backward): median and minimum of repeats, CPU.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from graspsmith.tensor_cfg import TensorCfg
 
 
 def time_fk(name: str, batch: int, dtype: torch.dtype = torch.float32, repeats: int = 30,
-            backward: bool = False) -> tuple[float, float]:
+            backward: bool = False, candidates: bool = True) -> tuple[float, float]:
     """(median, min) wall time [ms] of one FK (+ candidates) call, optionally with backward.
 
     The minimum is the better estimate on a machine shared with other jobs.
@@ -35,9 +36,12 @@ def time_fk(name: str, batch: int, dtype: torch.dtype = torch.float32, repeats: 
         q, R, t = (x.clone().requires_grad_(backward) for x in (q0, R0, t0))
         start = time.perf_counter()
         fk = hand.forward_kinematics(t, R, q)
-        pts, nrm = hand.contact_candidates(fk)
+        loss = fk.link_pos.sum() + fk.link_rot.sum()
+        if candidates:
+            pts, nrm = hand.contact_candidates(fk)
+            loss = loss + pts.sum() + nrm.sum()
         if backward:
-            (pts.sum() + nrm.sum() + fk.link_pos.sum()).backward()
+            loss.backward()
         if k >= 3:
             times.append((time.perf_counter() - start) * 1e3)
     return statistics.median(times), min(times)
@@ -49,15 +53,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--batches", type=int, nargs="+", default=[32, 1024])
     ap.add_argument("--repeats", type=int, default=30)
+    ap.add_argument("--fk-only", action="store_true", help="link poses only, no contact candidates")
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
     rows = []
     for name in args.hands:
         for b in args.batches:
-            fwd = time_fk(name, b, repeats=args.repeats)
-            bwd = time_fk(name, b, repeats=args.repeats, backward=True)
+            cand = not args.fk_only
+            fwd = time_fk(name, b, repeats=args.repeats, candidates=cand)
+            bwd = time_fk(name, b, repeats=args.repeats, backward=True, candidates=cand)
             rows.append({
                 "hand": name, "batch": b, "dtype": "float32", "threads": args.threads,
+                "with_candidates": cand,
                 "forward_median_ms": round(fwd[0], 2), "forward_min_ms": round(fwd[1], 2),
                 "forward_backward_median_ms": round(bwd[0], 2), "forward_backward_min_ms": round(bwd[1], 2),
             })
