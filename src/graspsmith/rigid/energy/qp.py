@@ -38,8 +38,10 @@ _LOG = logging.getLogger(__name__)
 
 #: Fraction of the distance to the boundary that an interior-point step may travel.
 STEP_TO_BOUNDARY = 0.995
-#: One step of iterative refinement after each Woodbury solve.
+#: One step of iterative refinement after the corrector's Woodbury solve (and the
+#: predictor's, if REFINE_PREDICTOR).
 REFINE = True
+REFINE_PREDICTOR = False
 #: The polish snaps a variable to a bound when its slack is below its dual and below this
 #: fraction of the box width.
 POLISH_SNAP = 1e-3
@@ -95,7 +97,7 @@ def _mtv(W: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
 
 
 def _certificate(W, gamma, lower, upper):
-    """``value = ‖Wγ‖²`` and the dual lower bound on E*; W (B,6,n), gamma (B,n)."""
+    """``value = ‖Wγ‖²``, the dual lower bound on E* and ``WᵀWγ``; W (B,6,n), gamma (B,n)."""
     v = _mv(W, gamma)  # (B, 6)
     value = (v * v).sum(-1)
     a = _mtv(W, v)  # (B, n) = Wᵀv
@@ -103,7 +105,7 @@ def _certificate(W, gamma, lower, upper):
     bound = torch.where(
         value > 0, m.clamp_min(0) ** 2 / value.clamp_min(1e-300), torch.zeros_like(m)
     )
-    return value, torch.minimum(bound, value)
+    return value, torch.minimum(bound, value), a
 
 
 def solve_box_lsq(
@@ -167,10 +169,10 @@ def solve_box_lsq(
     scale = g.abs().amax(-1, keepdim=True).clamp_min(1.0)
     z1 = g.clamp_min(0) + scale
     z2 = (-g).clamp_min(0) + scale
-    state = torch.stack([x, s1, s2, z1, z2], 0)  # (5, B, n)
+    state = torch.stack([x, s1, s2, z1, z2, g], 0)  # (6, B, n); g = WᵀWx is carried along
     iters = torch.zeros(B, dtype=torch.int64, device=W.device)
     active = finite.clone()
-    value, bound = _certificate(W, x, lo, hi)
+    value, bound, _ = _certificate(W, x, lo, hi)
     best = state.clone()
     best_value, best_bound = value.clone(), bound.clone()
     for it in range(max_iter):
@@ -181,10 +183,11 @@ def solve_box_lsq(
         idx = active.nonzero().squeeze(-1)
         Wa, loa, hia = W[idx], lo[idx], hi[idx]
         new = _mehrotra_step(Wa, state[:, idx], loa, hia, eye)
-        vn, bn = _certificate(Wa, new[0].clamp(loa, hia), loa, hia)
+        vn, bn, gn = _certificate(Wa, new[0].clamp(loa, hia), loa, hia)
+        new = torch.cat([new, gn.unsqueeze(0)], 0)
         # A step that went non-finite or non-positive (round-off far below what float64 can
         # certify) is rejected and the problem stops at its best iterate.
-        ok = torch.isfinite(vn) & torch.isfinite(bn) & (new[1:] > 0).flatten(-1).all(0).all(-1)
+        ok = torch.isfinite(vn) & torch.isfinite(bn) & (new[1:5] > 0).all(0).all(-1)
         ok = ok & torch.isfinite(new).all(0).all(-1)
         if not bool(ok.all()):
             active = active.index_fill(0, idx[~ok], False)
@@ -199,7 +202,7 @@ def solve_box_lsq(
         best_bound = best_bound.index_copy(0, bi, bn[better])
         _LOG.debug("box-lsq iter %d: %d active", it, idx.numel())
 
-    x, s1, s2, z1, z2 = best.unbind(0)
+    x, s1, s2, z1, z2, _ = best.unbind(0)
     x = x.clamp(lo, hi)
     value, bound = best_value, best_bound
     if polish:
@@ -241,7 +244,7 @@ def _polish(W, x, s1, s2, z1, z2, lo, hi, value, bound):
     r = -_mv(W, x_snap)
     delta = torch.linalg.lstsq(WF, r.unsqueeze(-1), driver="gelsd").solution.squeeze(-1)
     xp = torch.where(free, x_snap + delta, x_snap)
-    vp, bp = _certificate(W, xp, lo, hi)
+    vp, bp, _ = _certificate(W, xp, lo, hi)
     inside = ((xp >= lo) & (xp <= hi)).all(-1)
     take = inside & torch.isfinite(vp) & torch.isfinite(bp) & ((vp - bp) < (value - bound))
     return (
@@ -254,12 +257,13 @@ def _polish(W, x, s1, s2, z1, z2, lo, hi, value, bound):
 def _mehrotra_step(W, state, lo, hi, eye):
     """One predictor-corrector iteration for min ½γᵀWᵀWγ s.t. γ − s1 = lo, γ + s2 = hi.
 
-    ``state`` is (5, b, n): x, s1, s2, z1, z2 (float64); returns the next state.
+    ``state`` is (6, b, n): x, s1, s2, z1, z2 and g = WᵀWx (float64); returns the next
+    (5, b, n) x, s1, s2, z1, z2.
     """
-    x, s1, s2, z1, z2 = state.unbind(0)
+    x, s1, s2, z1, z2, g = state.unbind(0)
     rp1 = x - s1 - lo  # primal residuals (≈ 0: round-off only)
     rp2 = x + s2 - hi
-    rd = _mtv(W, _mv(W, x)) - z1 + z2  # dual residual
+    rd = g - z1 + z2  # dual residual
     n2 = 2 * x.shape[-1]
     mu = ((s1 * z1).sum(-1) + (s2 * z2).sum(-1)) / n2  # (b,)
     dinv = 1.0 / (z1 / s1 + z2 / s2)  # (b, n)
@@ -267,20 +271,20 @@ def _mehrotra_step(W, state, lo, hi, eye):
     M = eye + torch.bmm(Wd, W.transpose(1, 2))  # I + W D⁻¹ Wᵀ, SPD ≥ I
     L, _ = torch.linalg.cholesky_ex(M)
 
-    def solve(r):  # (WᵀW + D) dx = r by Woodbury, plus one refinement step
+    def solve(r, refine):  # (WᵀW + D) dx = r by Woodbury, plus one refinement step
         def once(rr):
             y = dinv * rr
             c = torch.cholesky_solve(_mv(W, y).unsqueeze(-1), L).squeeze(-1)
             return y - dinv * _mtv(W, c)
 
         dx = once(r)
-        if not REFINE:
+        if not refine:
             return dx
         res = r - _mtv(W, _mv(W, dx)) - dx / dinv
         return dx + once(res)
 
-    def direction(rc1, rc2):
-        dx = solve(-rd + (rc1 - z1 * rp1) / s1 - (rc2 + z2 * rp2) / s2)
+    def direction(rc1, rc2, refine):
+        dx = solve(-rd + (rc1 - z1 * rp1) / s1 - (rc2 + z2 * rp2) / s2, refine)
         ds1 = dx + rp1
         ds2 = -dx - rp2
         dz1 = (rc1 - z1 * ds1) / s1
@@ -294,7 +298,8 @@ def _mehrotra_step(W, state, lo, hi, eye):
         return torch.stack([one(s1, ds1), one(s2, ds2), one(z1, dz1), one(z2, dz2)], -1).amin(-1)
 
     # Predictor (affine scaling): targets s∘z = 0.
-    dx, ds1, ds2, dz1, dz2 = direction(-s1 * z1, -s2 * z2)
+    # The predictor only sets the centring σ, so it skips the refinement.
+    dx, ds1, ds2, dz1, dz2 = direction(-s1 * z1, -s2 * z2, REFINE_PREDICTOR)
     a = max_step(ds1, ds2, dz1, dz2).clamp(max=1.0)[:, None]
     mu_aff = (
         ((s1 + a * ds1) * (z1 + a * dz1)).sum(-1) + ((s2 + a * ds2) * (z2 + a * dz2)).sum(-1)
@@ -302,7 +307,7 @@ def _mehrotra_step(W, state, lo, hi, eye):
     sigma = (mu_aff / mu).clamp(0, 1) ** 3
     # Corrector: centring σμ plus the second-order Mehrotra term.
     smu = (sigma * mu)[:, None]
-    dx, ds1, ds2, dz1, dz2 = direction(smu - s1 * z1 - ds1 * dz1, smu - s2 * z2 - ds2 * dz2)
+    dx, ds1, ds2, dz1, dz2 = direction(smu - s1 * z1 - ds1 * dz1, smu - s2 * z2 - ds2 * dz2, REFINE)
     a = (STEP_TO_BOUNDARY * max_step(ds1, ds2, dz1, dz2)).clamp(max=1.0)[:, None]
     return torch.stack([x + a * dx, s1 + a * ds1, s2 + a * ds2, z1 + a * dz1, z2 + a * dz2], 0)
 
