@@ -137,6 +137,31 @@ class SignedDistanceResult:
 # --------------------------------------------------------------------------------------
 # warp kernels (built lazily: importing graspsmith does not import warp)
 # --------------------------------------------------------------------------------------
+def _quiet_native_init(init: Any) -> None:
+    """Run ``init`` with the process's stderr captured, then log what it wrote.
+
+    Warp's native library prints "CUDA driver not found" straight to file descriptor 2 on
+    every CPU-only machine; we keep it at debug level instead of showing it to users.
+    """
+    import os
+    import sys
+    import tempfile
+
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as cap:
+        os.dup2(cap.fileno(), 2)
+        try:
+            init()
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        cap.seek(0)
+        text = cap.read().decode(errors="replace").strip()
+    if text:
+        logging.getLogger(__name__).debug("warp init: %s", text)
+
+
 @functools.cache
 def _warp() -> tuple[Any, Any, Any]:
     """Import warp once, quietly, and define the two query kernels."""
@@ -146,9 +171,11 @@ def _warp() -> tuple[Any, Any, Any]:
         raise DependencyMissingError(
             "exact signed distance needs 'warp-lang' (pip install warp-lang)"
         ) from exc
-    if wp.config.log_level <= wp.LOG_INFO:
-        wp.config.log_level = wp.LOG_WARNING  # no greeting / module-load lines on stdout
-    wp.init()
+    # No greeting, module-load lines or "CUDA driver not found" on CPU-only machines.
+    quiet = getattr(wp, "LOG_ERROR", wp.LOG_WARNING)
+    if wp.config.log_level < quiet:
+        wp.config.log_level = quiet
+    _quiet_native_init(wp.init)
 
     @wp.kernel
     def query_nosign(
