@@ -211,14 +211,22 @@ def test_to_mujoco_qpos_accepts_numpy_and_1d():
     assert a[0, j1] == a[0, j2]  # the documented J1 = J2 coupling
 
 
-def test_mujoco_spec_places_the_root():
-    hand = load_hand("allegro", F64)
+@pytest.mark.parametrize("name", ["allegro", "robotiq_2f140"])
+def test_mujoco_spec_and_xml_place_the_root(name, tmp_path):
+    hand = load_hand(name, F64)
     R = torch.tensor([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]], dtype=torch.float64)
     t = torch.tensor([0.1, -0.2, 0.3], dtype=torch.float64)
     m = hand.mujoco_spec(t.numpy(), R.numpy()).compile()
+    xml = hand.write_mujoco_xml(tmp_path / "sub" / "hand.xml", t.numpy(), R.numpy())
+    m_xml = mujoco.MjModel.from_xml_path(str(xml))
+    assert m_xml.nq == m.nq and m_xml.neq == m.neq
     d = mujoco.MjData(m)
     d.qpos[:] = hand.to_mujoco_qpos(hand.default_q[None])[0]
     mujoco.mj_kinematics(m, d)
     fk = hand.forward_kinematics(t[None], R[None], hand.default_q[None])
     ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in hand.link_names]
     np.testing.assert_allclose(d.xpos[ids], fk.link_pos[0].numpy(), atol=1e-9)
+    d2 = mujoco.MjData(m_xml)
+    d2.qpos[:] = d.qpos
+    mujoco.mj_kinematics(m_xml, d2)
+    np.testing.assert_allclose(d2.xpos[ids], fk.link_pos[0].numpy(), atol=1e-6)

@@ -191,6 +191,34 @@ class HandModel:
                        np.zeros(3) if translation is None else np.asarray(translation, dtype=float))
         return ms
 
+    def write_mujoco_xml(self, path: str | Path, translation: np.ndarray | None = None,
+                         rotation: np.ndarray | None = None) -> Path:
+        """Write the reduced hand (see :meth:`mujoco_spec`) as a standalone MJCF file.
+
+        Mesh and texture directories are made absolute, so the file loads from anywhere
+        (``mujoco.MjModel.from_xml_path``) with the ``qpos`` layout of :meth:`to_mujoco_qpos`.
+        Written atomically.
+
+        Args:
+            path: target ``.xml`` file.
+            translation, rotation: optional root pose, as in :meth:`mujoco_spec`.
+        Returns:
+            The written path.
+        """
+        from graspsmith.data.atomic import atomic_write_bytes
+
+        ms = self.mujoco_spec(translation, rotation)
+        base = self.model_path.parent
+        for attr in ("meshdir", "texturedir"):
+            d = getattr(ms, attr)
+            setattr(ms, attr, str(base / d) if d and not Path(d).is_absolute() else (d or str(base)))
+        try:
+            xml = ms.to_xml()
+        except Exception as exc:
+            raise HandModelError(f"{self.model_path}: cannot write the reduced hand as MJCF: {exc}") from exc
+        atomic_write_bytes(path, xml.encode())
+        return Path(path)
+
     def _validate_names(self) -> None:
         s, where = self.spec, self.spec.yaml_path
         links = set(self.link_names)
