@@ -58,7 +58,8 @@ def test_mujoco_compiles_and_steps_stably(name):
     for _ in range(500):
         mujoco.mj_step(m, d)
     assert np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()
-    assert d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number == 0
+    warnings = {mujoco.mjtWarning(i).name: d.warning[i].number for i in range(len(d.warning))}
+    assert not any(warnings.values()), warnings
     assert np.abs(d.qvel).max() < 50.0
 
 

@@ -143,7 +143,10 @@ class JointCoupling:
             x = cols[p.driver] if p.driver >= 0 else zero
             cols[p.joint] = p.evaluate(x)
         for i, lp in enumerate(self.loops):
-            vals = self._interp(i, lp, cols[lp.driver])
+            drv = cols[lp.driver]
+            if drv is None:
+                raise HandModelError(f"loop driver joint {lp.driver} is not determined")
+            vals = self._interp(i, lp, drv)
             for k, j in enumerate(lp.joints):
                 cols[j] = vals[:, k]
         if any(c is None for c in cols):

@@ -275,9 +275,9 @@ class HandModel:
         adjacent = (la == lb) | (np.asarray(parent)[la] == lb) | (np.asarray(parent)[lb] == la)
         keep = ~adjacent
         for q in (self.default_q, self.open_q):
-            c = self.collision_spheres(self.forward_kinematics(
+            centres = self.collision_spheres(self.forward_kinematics(
                 self.lower.new_zeros(1, 3), torch.eye(3, **self.cfg.kw)[None], q[None]))[0][0]
-            c = c.detach().cpu().numpy().astype(np.float64)
+            c = centres.detach().cpu().numpy().astype(np.float64)
             dist = np.linalg.norm(c[ii] - c[jj], axis=1)
             keep &= dist > rad[ii] + rad[jj]
         return torch.tensor(np.stack([ii[keep], jj[keep]], axis=1), dtype=torch.long,
@@ -400,7 +400,7 @@ class HandModel:
             raise HandModelError(f"unknown grasp type {grasp_type!r}; known: {list(GRASP_TYPES)}")
         allowed = set(self.spec.grasp_links(grasp_type))
         fl = self.finger_links()
-        frozen = set()
+        frozen: set[str] = set()
         for finger, joints in self.spec.fingers:
             if not allowed & set(fl[finger]):
                 frozen.update(joints)
@@ -419,10 +419,10 @@ class HandModel:
         """Palm point (B, 3) [m], unit palm normal (B, 3), unit up axis (B, 3) orthogonal to it."""
         i = self.link_names.index(self.spec.palm_link)
         R, p = fk.link_rot[:, i], fk.link_pos[:, i]
-        kw = {"dtype": R.dtype, "device": R.device}
-        o = torch.tensor(self.spec.palm_origin, **kw)
-        a = torch.nn.functional.normalize(torch.tensor(self.spec.palm_approach, **kw), dim=0)
-        u = torch.tensor(self.spec.palm_up, **kw)
+        o = torch.tensor(self.spec.palm_origin, dtype=R.dtype, device=R.device)
+        a = torch.nn.functional.normalize(
+            torch.tensor(self.spec.palm_approach, dtype=R.dtype, device=R.device), dim=0)
+        u = torch.tensor(self.spec.palm_up, dtype=R.dtype, device=R.device)
         u = torch.nn.functional.normalize(u - (u @ a) * a, dim=0)
         return p + R @ o, R @ a, R @ u
 
