@@ -242,3 +242,19 @@ def test_cli_parallel_workers_record_exploding_sample(tmp_path, capsys):
     # a rerun does not retry or duplicate recorded failures
     r2 = run_batch(cfg, tmp_path / "boom", num=2, workers=2, progress=False)
     assert r2.computed == [] and r2.failed == [] and r2.skipped == [0, 1]
+
+
+def test_hang_start_keeps_cloth_at_or_below_held_vertex_and_edge_lengths():
+    from graspsmith.cloth.assets import mesh_edges
+    from graspsmith.cloth.simulate.engine import hang_start
+
+    for cloth, vid in (("towel", 0), ("tshirt", 400), ("towel_large", 630)):
+        a = make_cloth(cloth, resolution=16 if cloth != "tshirt" else 30)
+        vid = min(vid, len(a.rest_vertices) - 1)
+        v = hang_start(a, vid, 0.6, np.random.default_rng(0))
+        np.testing.assert_allclose(v[vid], [0.0, 0.0, 0.6], atol=1e-12)
+        assert v[:, 2].max() <= 0.6 + 1e-12 and v[:, 2].min() >= 0.02 - 1e-12
+        e = mesh_edges(a.faces)
+        rest = np.linalg.norm(a.rest_vertices[e[:, 0]] - a.rest_vertices[e[:, 1]], axis=1)
+        cur = np.linalg.norm(v[e[:, 0]] - v[e[:, 1]], axis=1)
+        assert (cur / rest).max() < 1.6  # folds and ripple only mildly strain the start

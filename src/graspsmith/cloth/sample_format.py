@@ -182,6 +182,11 @@ def _json_default(o):
     return str(o)
 
 
+def _natural(d: dict) -> dict:
+    """Cluster-keyed dict in numeric order (C5, ..., C9, C10), not HDF5's alphabetical one."""
+    return dict(sorted(d.items(), key=lambda kv: (len(kv[0]), kv[0])))
+
+
 def read_sample(path: str | Path) -> ClothSample:
     """Read a sample file.
 
@@ -202,7 +207,7 @@ def read_sample(path: str | Path) -> ClothSample:
                 raise StoreError(f"{path}: format version {ver} is newer than supported {FORMAT_VERSION}")
             clusters = {k: np.asarray(f["clusters"][k][()], np.int64) for k in f["clusters"]}
             # keep C1..C10 in numeric order
-            clusters = dict(sorted(clusters.items(), key=lambda kv: (len(kv[0]), kv[0])))
+            clusters = _natural(clusters)
             asset = ClothAsset(
                 cloth_type=str(f.attrs["cloth_type"]),
                 rest_vertices=f["mesh/rest_vertices"][()], faces=f["mesh/faces"][()],
@@ -224,9 +229,9 @@ def read_sample(path: str | Path) -> ClothSample:
                 for mode in sg:
                     g = sg[mode]
                     scores[mode] = {
-                        "raw": {k: float(g["raw"][k][()]) for k in g["raw"]},
-                        "score": {k: float(g["score"][k][()]) for k in g["score"]},
-                        "vertex_hits": {k: g["vertex_hits"][k][()] for k in g["vertex_hits"]},
+                        "raw": _natural({k: float(g["raw"][k][()]) for k in g["raw"]}),
+                        "score": _natural({k: float(g["score"][k][()]) for k in g["score"]}),
+                        "vertex_hits": _natural({k: g["vertex_hits"][k][()] for k in g["vertex_hits"]}),
                         "w": float(g.attrs["w"]), "degenerate": bool(g.attrs["degenerate"]),
                     }
             return ClothSample(

@@ -154,7 +154,7 @@ class _Scene:
         cs.use_self_collision = p.self_collision
         cs.self_distance_min = p.self_distance_min
         cs.self_friction = 5.0
-        cs.collision_quality = 2
+        cs.collision_quality = p.collision_quality
         cl.point_cache.frame_start = 1
         cl.point_cache.frame_end = self.n_frames
 

@@ -268,9 +268,10 @@ def crumple_start(asset: ClothAsset, params: CrumpleParams, rng: np.random.Gener
 def hang_start(asset: ClothAsset, vertex_id: int, height: float, rng: np.random.Generator,
                floor: float = 0.02) -> np.ndarray:
     """Start positions for :meth:`ClothEngine.hang`: the flat cloth turned into a vertical
-    plane (random yaw) with ``vertex_id`` at ``(0, 0, height)`` and the rest below it; any part
-    that would reach below ``floor`` [m] is laid flat on the table at ``floor`` (a 90 degree
-    fold, edge lengths kept), plus a small random out-of-plane ripple to break symmetry.
+    plane (random yaw) with ``vertex_id`` at ``(0, 0, height)`` and the rest below it (cloth
+    beyond an interior held vertex is folded down behind it); any part that would reach
+    below ``floor`` [m] is laid flat on the table at ``floor`` (a 90 degree fold, edge
+    lengths kept), plus a small random out-of-plane ripple to break symmetry.
 
     Returns:
         (V, 3) float positions [m].
@@ -285,6 +286,10 @@ def hang_start(asset: ClothAsset, vertex_id: int, height: float, rng: np.random.
     u = u / np.linalg.norm(u) if np.linalg.norm(u) > 1e-9 else np.array([0.0, -1.0])
     w = np.array([-u[1], u[0]])
     down, side = rel @ u, rel @ w  # (V,), distance below the held vertex and sideways
+    # cloth on the far side of the held vertex (down < 0, an interior hold) is folded
+    # down behind the rest, 12 mm out of plane (beyond the self-collision distance)
+    behind = np.clip(-down / 0.02, 0.0, 1.0) * 0.012
+    down = np.abs(down)
     yaw = rng.uniform(0, 2 * np.pi)
     e_side = np.array([np.cos(yaw), np.sin(yaw), 0.0])
     e_out = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
@@ -293,7 +298,7 @@ def hang_start(asset: ClothAsset, vertex_id: int, height: float, rng: np.random.
     z = np.maximum(z, floor)
     ripple = 0.01 * rng.uniform(0.5, 1.0) * np.sin(2 * np.pi * side / 0.35 + rng.uniform(0, 2 * np.pi))
     ripple *= np.clip(down / 0.1, 0.0, 1.0)  # the held vertex stays put
-    out = below + ripple * (below == 0)
+    out = below + ripple * (below == 0) + behind
     v = side[:, None] * e_side + out[:, None] * e_out
     v[:, 2] = z
     return v

@@ -45,6 +45,7 @@ class ClothPhysics:
             0.015 m stretches edges and slows the solver 9x).
         collision_distance: cloth-table collision distance [m].
         quality: solver substeps per frame.
+        collision_quality: collision passes per substep.
         fps: frames per simulated second [1/s].
     """
 
@@ -58,7 +59,8 @@ class ClothPhysics:
     self_collision: bool = True
     self_distance_min: float = 0.004
     collision_distance: float = 0.004
-    quality: int = 5
+    quality: int = 8
+    collision_quality: int = 2
     fps: int = 24
 
     def __post_init__(self) -> None:
@@ -72,6 +74,10 @@ class ClothPhysics:
         )
         if not (isinstance(self.quality, int) and 1 <= self.quality <= 80):
             raise ConfigError(f"ClothPhysics.quality must be an int in [1, 80], got {self.quality!r}")
+        if not (isinstance(self.collision_quality, int) and 1 <= self.collision_quality <= 20):
+            raise ConfigError(
+                f"ClothPhysics.collision_quality must be an int in [1, 20], got {self.collision_quality!r}"
+            )
         if not (isinstance(self.fps, int) and 10 <= self.fps <= 240):
             raise ConfigError(f"ClothPhysics.fps must be an int in [10, 240], got {self.fps!r}")
 
