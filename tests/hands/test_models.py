@@ -109,7 +109,7 @@ def test_contact_normals_point_outward(name):
     for i in np.unique(links):
         geo = hand.link_geometry[int(i)]
         sel = links == i
-        out = geo.signed_distance(loc[sel] + 1e-3 * nrm[sel])
+        out = geo.signed_distance(loc[sel] + 5e-4 * nrm[sel])
         assert np.all(out > 0), (hand.link_names[i], out.min())
     # independently, with MuJoCo's own collision geometry: a tiny probe sphere 0.5 mm along
     # the normal is outside the link's geoms and near them, 0.5 mm against it is inside
@@ -231,3 +231,14 @@ def test_mujoco_spec_and_xml_place_the_root(name, tmp_path):
     d2.qpos[:] = d.qpos
     mujoco.mj_kinematics(m_xml, d2)
     np.testing.assert_allclose(d2.xpos[ids], fk.link_pos[0].numpy(), atol=1e-6)
+
+
+@pytest.mark.parametrize("name", list_hands())
+def test_candidates_skip_the_back_of_the_hand(name):
+    hand = load_hand(name)
+    fk = hand.forward_kinematics(torch.zeros(1, 3), torch.eye(3)[None], hand.default_q[None])
+    _, nrm = hand.contact_candidates(fk)
+    _, approach, _ = hand.palm_frame(fk)
+    dots = nrm[0] @ approach[0]
+    assert float(dots.mean()) > 0.0
+    assert float((dots < hand.spec.dorsal_cutoff - 1e-6).float().mean()) < 0.1

@@ -118,3 +118,18 @@ def test_user_mjcf_by_relative_path(tmp_path):
     assert hand.n_dof == 2
     with pytest.raises(HandModelError, match="precision"):
         hand.candidate_mask("precision")
+
+
+def test_dorsal_cutoff_null_keeps_all_sides(tmp_path):
+    import torch
+
+    raw = _allegro_raw()
+    raw["dorsal_cutoff"] = None
+    hand = load_hand(_write(tmp_path, raw, "allegro_all_sides.yaml"))
+    fk = hand.forward_kinematics(torch.zeros(1, 3), torch.eye(3)[None], hand.default_q[None])
+    _, nrm = hand.contact_candidates(fk)
+    _, approach, _ = hand.palm_frame(fk)
+    assert float((nrm[0] @ approach[0]).min()) < -0.9  # the backs of the links are sampled too
+    raw["dorsal_cutoff"] = 3
+    with pytest.raises(HandModelError, match="dorsal_cutoff"):
+        load_hand_spec(_write(tmp_path, raw, "bad_cutoff.yaml"))

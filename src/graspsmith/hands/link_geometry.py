@@ -52,6 +52,7 @@ class ConvexPiece:
     normals: np.ndarray
     plane_normals: np.ndarray
     plane_offsets: np.ndarray
+    has_sharp_edges: bool = False  # a box or cylinder (a mesh hull is treated as smooth)
 
     def plane_distance(self, x: np.ndarray) -> np.ndarray:
         """(N, 3) -> (N,) max over planes of the signed plane distance (exact inside, <= outside)."""
@@ -110,7 +111,7 @@ def _planes(hull: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray]:
     return nrm[np.sort(first)], off[np.sort(first)]
 
 
-def _piece(mesh: trimesh.Trimesh) -> ConvexPiece:
+def _piece(mesh: trimesh.Trimesh, has_sharp_edges: bool = False) -> ConvexPiece:
     hull = mesh if mesh.is_convex else mesh.convex_hull
     v = np.asarray(hull.vertices, dtype=np.float64)
     f = np.asarray(hull.faces, dtype=np.int64)
@@ -120,7 +121,7 @@ def _piece(mesh: trimesh.Trimesh) -> ConvexPiece:
         keep = farthest_point_sampling(v, MAX_TEST_VERTICES, seed=0)
         test = trimesh.Trimesh(vertices=v[keep]).convex_hull
     pn, po = _planes(test)
-    return ConvexPiece(v, f, nrm, pn, po)
+    return ConvexPiece(v, f, nrm, pn, po, has_sharp_edges)
 
 
 def _project_primitive(pts: np.ndarray, nrm: np.ndarray, gtype: int, size: np.ndarray,
@@ -188,7 +189,8 @@ def build_link_geometry(m: mujoco.MjModel, body: int, source: str, seed: int) ->
             continue
         R, p = _mat(m.geom_quat[g]), np.asarray(m.geom_pos[g], dtype=np.float64)
         mesh = trimesh.Trimesh(vertices=np.asarray(mesh.vertices) @ R.T + p, faces=mesh.faces)
-        pieces.append(_piece(mesh))
+        sharp = int(m.geom_type[g]) in (int(mujoco.mjtGeom.mjGEOM_BOX), int(mujoco.mjtGeom.mjGEOM_CYLINDER))
+        pieces.append(_piece(mesh, sharp))
         frames.append((int(m.geom_type[g]), np.asarray(m.geom_size[g], dtype=np.float64), R, p))
     if not pieces:
         return None
@@ -218,12 +220,13 @@ def away_from_sharp_edges(geo: LinkGeometry, margin: float = EDGE_MARGIN,
     """(N,) bool: surface samples farther than ``margin`` [m] from a sharp edge of their piece.
 
     An edge is sharp where the neighbouring face normal turns by more than
-    ``acos(sharp_cos)``: box edges and cylinder rims, not the fine facets of a mesh hull.
+    ``acos(sharp_cos)``. Only box and cylinder pieces are tested (their edges and rims);
+    a mesh hull is treated as smooth.
     """
     keep = np.ones(len(geo.surface), dtype=bool)
     for k, pc in enumerate(geo.pieces):
         sel = np.flatnonzero(geo.surface_piece == k)
-        if len(sel) == 0:
+        if len(sel) == 0 or not pc.has_sharp_edges:
             continue
         x, n = geo.surface[sel], geo.surface_normals[sel]
         d = x @ pc.plane_normals.T - pc.plane_offsets  # (n, P), about <= 0

@@ -79,6 +79,9 @@ def _prepare(spec: HandSpec) -> _HandData:
             geo[i] = g
     c_link, c_pts, c_nrm = [], [], []
     occluded = _occluded_by_neighbours(m, coupling, body_ids, geo)
+    if spec.dorsal_cutoff is not None:
+        for i, away in _facing_away(m, coupling, body_ids, geo, spec).items():
+            occluded[i] = occluded[i] | away
     for ln, n in spec.contact_links:
         i = names.index(ln)
         if i not in geo:
@@ -104,6 +107,31 @@ def _prepare(spec: HandSpec) -> _HandData:
         np.asarray(s_link, dtype=np.int64), np.concatenate(s_c), np.concatenate(s_r),
         np.asarray(q_link, dtype=np.int64), np.concatenate(q_p),
     )
+
+
+def _facing_away(m: mujoco.MjModel, coupling: JointCoupling, body_ids: list[int],
+                 geo: dict[int, LinkGeometry], spec: HandSpec) -> dict[int, np.ndarray]:
+    """Per link, (N,) bool: surface samples whose outward normal, at the default pose, makes
+    ``normal . palm_approach < spec.dorsal_cutoff`` (the backs of the fingers and palm)."""
+    d = mujoco.MjData(m)
+    q0 = np.asarray(m.qpos0, dtype=np.float64)
+    names = [m.joint(j).name for j in coupling.independent]
+    qi = np.clip(q0[coupling.independent], coupling.lower, coupling.upper)
+    for n, v in spec.default_q:
+        if n in names:
+            qi[names.index(n)] = v
+    d.qpos[:] = coupling.full_np(qi[None], q0)[0]
+    mujoco.mj_kinematics(m, d)
+    palm = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, spec.palm_link)
+    if palm < 0:
+        raise HandModelError(f"{spec.yaml_path}: field 'palm.link': no link {spec.palm_link!r}")
+    a = np.asarray(spec.palm_approach, dtype=np.float64)
+    a_world = d.xmat[palm].reshape(3, 3) @ (a / np.linalg.norm(a))
+    out = {}
+    for i, g in geo.items():
+        R = d.xmat[body_ids[i]].reshape(3, 3)
+        out[i] = (g.surface_normals @ R.T) @ a_world < float(spec.dorsal_cutoff)  # type: ignore[arg-type]
+    return out
 
 
 def _occluded_by_neighbours(m: mujoco.MjModel, coupling: JointCoupling, body_ids: list[int],

@@ -36,6 +36,7 @@ _TOP_KEYS = {
     "name", "model", "angle", "root_body", "geom_source", "contact_links", "grasp_types",
     "fingers", "default_q", "open_q", "palm", "couplings", "spheres_per_link",
     "surface_points_per_link", "seed", "description", "drop_equalities", "joint_limits",
+    "dorsal_cutoff",
 }
 
 
@@ -81,6 +82,9 @@ class HandSpec:
         drop_equalities: names of the file's equality constraints to delete (e.g. ones that
             contradict the joint limits).
         joint_limits: ((joint, (lo, hi)), ...) overrides of joint ranges [rad or m].
+        dorsal_cutoff: contact candidates skip surface whose outward normal, at the default
+            pose, has ``normal . palm_approach`` below this (the backs of the fingers and of
+            the palm); ``None`` keeps all sides. Default -0.5 (more than 120 degrees away).
         spheres_per_link: max collision spheres fitted per link.
         surface_points_per_link: surface samples per link for penetration.
         seed: seed of all sampling (candidates, spheres, surface points).
@@ -105,6 +109,7 @@ class HandSpec:
     couplings: tuple[CouplingSpec, ...] = ()
     drop_equalities: tuple[str, ...] = ()
     joint_limits: tuple[tuple[str, tuple[float, float]], ...] = ()
+    dorsal_cutoff: float | None = -0.5
     spheres_per_link: int = 4
     surface_points_per_link: int = 16
     seed: int = 0
@@ -146,6 +151,8 @@ class HandSpec:
         for jn, (lo, hi) in self.joint_limits:
             if not lo < hi:
                 raise HandModelError(f"{where}: field 'joint_limits.{jn}': need lo < hi, got {(lo, hi)}")
+        if self.dorsal_cutoff is not None and not -1.0 <= self.dorsal_cutoff <= 1.0:
+            raise HandModelError(f"{where}: field 'dorsal_cutoff' must be in [-1, 1] or null, got {self.dorsal_cutoff!r}")
         if self.spheres_per_link < 1 or self.surface_points_per_link < 1:
             raise HandModelError(f"{where}: fields 'spheres_per_link'/'surface_points_per_link' must be >= 1")
 
@@ -208,6 +215,14 @@ def _name_lists(path: Path, fld: str, v: Any) -> tuple[tuple[str, tuple[str, ...
             raise _err(path, f"{fld}.{k}", f"expected a list of names, got {lst!r}")
         out.append((str(k), tuple(lst)))
     return tuple(out)
+
+
+def _cutoff(path: Path, v: Any) -> float | None:
+    if v is None:
+        return None
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise _err(path, "dorsal_cutoff", f"expected a number in [-1, 1] or null, got {v!r}")
+    return float(v)
 
 
 def load_hand_spec(path: str | Path) -> HandSpec:
@@ -313,6 +328,7 @@ def load_hand_spec(path: str | Path) -> HandSpec:
         couplings=tuple(couplings),
         drop_equalities=tuple(drops),
         joint_limits=tuple(limits),
+        dorsal_cutoff=_cutoff(path, raw.get("dorsal_cutoff", -0.5)),
         spheres_per_link=_int("spheres_per_link", 4),
         surface_points_per_link=_int("surface_points_per_link", 16),
         seed=_int("seed", 0),
