@@ -5,6 +5,10 @@ Camera frame (OpenCV): x right, y down, z forward (optical axis). Pixel (u, v) h
 table is treated as segmented away); rays are cast with Embree
 (:meth:`graspsmith.geometry.raycast.RayCaster.first_hit`), so only the surface the camera
 sees comes back. Depth noise is Gaussian along the optical axis (z-depth).
+
+Default camera: 160 x 120 px, fx = fy = 140 px (about 60 x 47 degrees field of view),
+principal point at the image centre, centre at (0, -0.8, 1.2) m looking at the table
+origin with world +z up in the image (about 56 degrees below horizontal, 1.44 m away).
 """
 
 from __future__ import annotations

@@ -226,9 +226,11 @@ def run_batch(cfg: SimBatchConfig, out: str | Path, num: int, workers: int = 1,
                 bar.update(1)
         else:
             ctx = mp.get_context("spawn")
-            # bpy puts its own scripts/modules (holding another "bpy") on sys.path; a spawned
-            # child inherits sys.path and would then fail "No module named '_bpy'".
-            child_path = [p for p in sys.path if "/bpy/" not in p.replace("\\", "/")]
+            # bpy prepends its own scripts/modules (holding another "bpy") to sys.path; a
+            # spawned child inherits sys.path and would fail "No module named '_bpy'".
+            from graspsmith.cloth.simulate.blender import spawn_safe_sys_path
+
+            child_path = spawn_safe_sys_path()
             running: dict[int, mp.process.BaseProcess] = {}
             queue = list(todo)
             cfg_dict = cfg.to_dict()

@@ -54,6 +54,19 @@ def import_bpy():
     return bpy
 
 
+def spawn_safe_sys_path(path: list[str] | None = None) -> list[str]:
+    """``sys.path`` without the Blender script directories that ``import bpy`` prepends.
+
+    Those directories hold Blender's internal ``bpy`` package, so a ``spawn``-ed child
+    process that inherits them fails ``import bpy`` with "No module named '_bpy'". Put this
+    list in place of ``sys.path`` while starting children of a process that imported bpy.
+    """
+    import sys
+
+    path = sys.path if path is None else path
+    return [p for p in path if "/bpy/" not in p.replace("\\", "/")]
+
+
 class _Scene:
     """One Blender cloth scene (built on a freshly reset Blender)."""
 
@@ -291,4 +304,4 @@ class BlenderEngine:
         return StretchResult(vertices=v, ok=True, reason="", gripper_positions=g)
 
 
-__all__ = ["BlenderEngine", "import_bpy"]
+__all__ = ["BlenderEngine", "import_bpy", "spawn_safe_sys_path"]
