@@ -140,6 +140,17 @@ def test_grasp_lift_stretch_reports_explosion_instead_of_raising(any_engine, tow
     assert "exploded" in r.reason or "NaN" in r.reason
 
 
+def test_missing_bpy_names_the_cloth_extra(monkeypatch):
+    import sys
+
+    from graspsmith.cloth.simulate.blender import BlenderEngine
+    from graspsmith.errors import DependencyMissingError
+
+    monkeypatch.setitem(sys.modules, "bpy", None)  # makes "import bpy" fail as if absent
+    with pytest.raises(DependencyMissingError, match=r"graspsmith\[cloth\]"):
+        BlenderEngine().version()
+
+
 def test_grasp_lift_stretch_rejects_bad_pins(towel12):
     from graspsmith.cloth.simulate.blender import BlenderEngine
 
@@ -230,6 +241,19 @@ def test_cli_parallel_workers_record_exploding_sample(tmp_path, capsys):
     assert rc == 0
     assert len(list(out.glob("sample_*.h5"))) == 2
     assert "2 simulated, 0 failed" in capsys.readouterr().out
+    # the same samples in-process: sample i depends on (seed, i) only, not on the workers
+    from graspsmith.cloth.camera import DepthCamera
+    from graspsmith.cloth.sample_format import read_sample
+
+    same = SimBatchConfig(cloth_type="towel", seed=1, resolution=8,
+                          camera=DepthCamera(depth_noise_std=0.002))
+    run_batch(same, tmp_path / "inproc", num=2, workers=0, progress=False)
+    for i in range(2):
+        a = read_sample(out / f"sample_{i:06d}.h5")
+        b = read_sample(tmp_path / "inproc" / f"sample_{i:06d}.h5")
+        assert a.seed == b.seed == sample_seed(1, i)
+        np.testing.assert_allclose(a.state.vertices, b.state.vertices, atol=1e-6)
+        np.testing.assert_allclose(a.point_cloud.points, b.point_cloud.points, atol=1e-6)
     # an exploding material (huge bending stiffness, 1 substep at 10 fps), in workers
     boom = CrumpleParams(settle_time=1.0, hold_time=0.2, lift_height_range=(0.4, 0.5),
                          bending_range=(1e4, 1e4), base=ClothPhysics(quality=1, fps=10))
