@@ -24,7 +24,12 @@ def test_generate_writes_readable_grasps_and_resumes(tmp_path, capsys):
     assert summary["grasps"] == 4 and summary["batches_computed"] == 1
     out = tmp_path / "run"
     meta = json.loads((out / "meta.json").read_text())
-    assert meta["config"]["hand"] == "allegro"
+    assert meta["config"]["hand"] == "allegro" and meta["hand"]["name"] == "allegro"
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_path(str(out / "hand_model.xml"))
+    with h5py.File(out / "grasps.h5", "r") as f:
+        assert f["mujoco_qpos"].shape == (4, model.nq)
     with h5py.File(out / "grasps.h5", "r") as f:  # readable without graspsmith
         assert f["translation"].shape == (4, 3)
         q = f["quaternion_wxyz"][()]

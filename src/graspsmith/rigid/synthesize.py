@@ -5,6 +5,7 @@ Run directory layout (all writes atomic; a killed run resumes where it stopped):
     OUT/run.json                 fingerprint of the configuration (guards resume)
     OUT/checkpoints/batch_K.pt   optimiser state of the batch in progress
     OUT/shards/batch_K.h5        finished batches (graspsmith.grasps format)
+    OUT/hand_model.xml           the reduced hand MJCF that mujoco_qpos refers to
     OUT/grasps.h5, OUT/meta.json the merged result (written last)
 """
 
@@ -21,7 +22,6 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from graspsmith import __version__
 from graspsmith.data.atomic import atomic_path, prepare_run_dir
 from graspsmith.data.grasp_format import (
     GraspSet,
@@ -39,6 +39,10 @@ from graspsmith.tensor_cfg import TensorCfg
 log = logging.getLogger(__name__)
 
 ProgressFn = Callable[[int, StepStats], None]
+
+#: Name of the reduced hand MJCF written into every run directory (``hand_model_file``
+#: of the stored grasps is this name, relative to the run directory).
+HAND_MODEL_FILE = "hand_model.xml"
 
 
 @dataclass
@@ -97,7 +101,8 @@ class GraspSynthesizer:
         )
 
     def run_batch(
-        self, k: int, batch_size: int, checkpoint: Path | None = None, progress: ProgressFn | None = None
+        self, k: int, batch_size: int, checkpoint: Path | None = None, progress: ProgressFn | None = None,
+        hand_model_file: str | None = None,
     ) -> GraspSet:
         """Optimise batch ``k`` (resuming from ``checkpoint`` if it exists)."""
         cfg = self.cfg
@@ -112,9 +117,11 @@ class GraspSynthesizer:
             if checkpoint is not None and cfg.checkpoint_every and stats.step % cfg.checkpoint_every == 0:
                 with atomic_path(checkpoint) as tmp:
                     torch.save(sampler.state_dict(), tmp)
-        return self.to_grasp_set(sampler, first_id=k * cfg.batch_size, seed=cfg.seed + k)
+        return self.to_grasp_set(sampler, first_id=k * cfg.batch_size, seed=cfg.seed + k,
+                                 hand_model_file=hand_model_file)
 
-    def to_grasp_set(self, sampler: MalaStar, first_id: int, seed: int) -> GraspSet:
+    def to_grasp_set(self, sampler: MalaStar, first_id: int, seed: int,
+                     hand_model_file: str | None = None) -> GraspSet:
         hand, obj, cfg = self.hand, self.obj, self.cfg
         pose = sampler.pose
         terms = sampler.terms
@@ -122,7 +129,7 @@ class GraspSynthesizer:
         src = dict(hand.source)
         return GraspSet(
             hand_name=hand.name,
-            hand_model_file=str(hand.model_path),
+            hand_model_file=hand_model_file or str(hand.model_path),
             hand_source=src,
             object_id=obj.object_id,
             object_scale=float(obj.scale),
@@ -143,13 +150,9 @@ class GraspSynthesizer:
         )
 
     def meta(self) -> dict:
-        return {
-            "graspsmith_version": __version__,
-            "config": self.cfg.to_dict(),
-            "hand": {"name": self.hand.name, "source": dict(self.hand.source), "n_dof": self.hand.n_dof},
-            "object": {"id": self.obj.object_id, "scale": float(self.obj.scale), "source": self.obj.source_path},
-            "torch_version": torch.__version__,
-        }
+        """The run configuration, stored as ``meta.json["config"]`` (the writer adds versions,
+        hand/object ids and conventions)."""
+        return self.cfg.to_dict()
 
 
 def _first(gs: GraspSet, n: int) -> GraspSet:
@@ -182,8 +185,15 @@ def synthesize(
     t0 = time.perf_counter()
     syn = GraspSynthesizer(cfg)
     run_dir: Path | None = None
+    hand_file = None
     if out is not None:
         run_dir, _ = prepare_run_dir(out, cfg.to_dict(), "rigid.generate")
+        # The reduced hand model whose joint order ``mujoco_qpos`` follows (no arm, no
+        # free joint, couplings as equalities), so a simulator needs no graspsmith code.
+        hand_path = run_dir / HAND_MODEL_FILE
+        if not hand_path.exists():
+            syn.hand.write_mujoco_xml(hand_path)
+        hand_file = HAND_MODEL_FILE
     sets: list[GraspSet] = []
     computed = reused = 0
     for k, bsize in enumerate(syn.batch_sizes()):
@@ -195,7 +205,7 @@ def synthesize(
                 sets.append(read_grasp_set(shard))
                 reused += 1
                 continue
-        gs = syn.run_batch(k, bsize, checkpoint=ckpt, progress=progress)
+        gs = syn.run_batch(k, bsize, checkpoint=ckpt, progress=progress, hand_model_file=hand_file)
         computed += 1
         if shard is not None:
             write_grasp_set(shard, gs, syn.meta())
