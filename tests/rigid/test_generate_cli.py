@@ -67,7 +67,7 @@ def test_rerun_with_other_config_is_refused(tmp_path, capsys):
 )
 def test_bad_input_fails_with_one_clear_line_and_leaves_nothing(tmp_path, capsys, args, needle):
     base = {"--hand": "allegro", "--object": "primitive:sphere"}
-    for k, v in zip(args[::2], args[1::2]):
+    for k, v in zip(args[::2], args[1::2], strict=True):
         base[k] = v
     argv = ["rigid", "generate", "--out", str(tmp_path / "bad"), *FAST]
     for k, v in base.items():
