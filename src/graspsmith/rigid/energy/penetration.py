@@ -13,6 +13,10 @@ def object_in_hand_energy(
     Each object point contributes its deepest penetration over all spheres,
     ``max_s (r_s - |x - c_s|)``, clamped at 0.
 
+    The full (B, P, S) distance table is computed without autograd; only the few
+    (grasp, point, sphere) triples that actually penetrate enter the differentiable part,
+    so the value and gradient equal those of the dense formula at a fraction of the cost.
+
     Args:
         object_points: (P, 3) object surface samples, object frame [m].
         sphere_centers: (B, S, 3) hand collision sphere centres, object frame [m].
@@ -20,9 +24,14 @@ def object_in_hand_energy(
     Returns:
         (B,) summed penetration depth [m].
     """
-    d = torch.cdist(object_points.unsqueeze(0).expand(sphere_centers.shape[0], -1, -1), sphere_centers)
-    depth = (sphere_radii.view(1, 1, -1) - d).amax(-1)  # (B, P)
-    return depth.clamp_min(0.0).sum(-1)
+    B = sphere_centers.shape[0]
+    with torch.no_grad():
+        d = torch.cdist(object_points.unsqueeze(0).expand(B, -1, -1), sphere_centers)  # (B, P, S)
+        best, s_idx = (sphere_radii.view(1, 1, -1) - d).max(-1)  # (B, P)
+        b, p = torch.nonzero(best > 0, as_tuple=True)
+        s = s_idx[b, p]
+    depth = sphere_radii[s] - (object_points[p] - sphere_centers[b, s]).norm(dim=-1)
+    return sphere_centers.new_zeros(B).index_add(0, b, depth)
 
 
 def hand_in_object_energy(hand_point_sdf: torch.Tensor) -> torch.Tensor:
@@ -48,14 +57,19 @@ def self_penetration_energy(
         pairs: (P, 2) long indices of sphere pairs to test.
     Returns:
         (B,) summed overlap ``sum relu(r_i + r_j - |c_i - c_j|)`` [m].
+
+    Overlapping pairs are found without autograd; only those are differentiated.
     """
+    B = sphere_centers.shape[0]
     if pairs.numel() == 0:
-        return sphere_centers.new_zeros(sphere_centers.shape[0])
-    ci = sphere_centers[:, pairs[:, 0]]
-    cj = sphere_centers[:, pairs[:, 1]]
-    dist = (ci - cj).norm(dim=-1)
-    overlap = sphere_radii[pairs[:, 0]] + sphere_radii[pairs[:, 1]] - dist
-    return overlap.clamp_min(0.0).sum(-1)
+        return sphere_centers.new_zeros(B)
+    i, j = pairs[:, 0], pairs[:, 1]
+    reach = sphere_radii[i] + sphere_radii[j]
+    with torch.no_grad():
+        dist = (sphere_centers[:, i] - sphere_centers[:, j]).norm(dim=-1)  # (B, P)
+        b, k = torch.nonzero(reach.unsqueeze(0) - dist > 0, as_tuple=True)
+    gap = (sphere_centers[b, i[k]] - sphere_centers[b, j[k]]).norm(dim=-1)
+    return sphere_centers.new_zeros(B).index_add(0, b, reach[k] - gap)
 
 
 __all__ = ["hand_in_object_energy", "object_in_hand_energy", "self_penetration_energy"]

@@ -1,0 +1,74 @@
+"""Penetration energies: sparse evaluation equals the dense formula, values and gradients."""
+
+from __future__ import annotations
+
+import torch
+
+from graspsmith.rigid.energy.penetration import (
+    hand_in_object_energy,
+    object_in_hand_energy,
+    self_penetration_energy,
+)
+
+
+def dense_object_in_hand(points, centers, radii):
+    d = torch.cdist(points.unsqueeze(0).expand(centers.shape[0], -1, -1), centers)
+    return (radii.view(1, 1, -1) - d).amax(-1).clamp_min(0).sum(-1)
+
+
+def dense_self(centers, radii, pairs):
+    d = (centers[:, pairs[:, 0]] - centers[:, pairs[:, 1]]).norm(dim=-1)
+    return (radii[pairs[:, 0]] + radii[pairs[:, 1]] - d).clamp_min(0).sum(-1)
+
+
+def test_object_in_hand_sparse_equals_dense_value_and_gradient():
+    g = torch.Generator().manual_seed(0)
+    pts = torch.rand(300, 3, generator=g, dtype=torch.float64) * 0.1
+    c = (torch.rand(5, 20, 3, generator=g, dtype=torch.float64) * 0.1).requires_grad_(True)
+    r = torch.rand(20, generator=g, dtype=torch.float64) * 0.02 + 0.005
+    c2 = c.detach().clone().requires_grad_(True)
+    e, e_ref = object_in_hand_energy(pts, c, r), dense_object_in_hand(pts, c2, r)
+    assert (e_ref > 0).all()
+    torch.testing.assert_close(e, e_ref)
+    e.sum().backward()
+    e_ref.sum().backward()
+    torch.testing.assert_close(c.grad, c2.grad)
+
+
+def test_object_in_hand_analytic_single_sphere():
+    pts = torch.tensor([[0.0, 0.0, 0.0], [0.03, 0.0, 0.0]], dtype=torch.float64)
+    c = torch.tensor([[[0.01, 0.0, 0.0]]], dtype=torch.float64)
+    r = torch.tensor([0.02], dtype=torch.float64)
+    # point 0 is 0.01 inside (depth 0.01), point 1 is on the surface (depth 0)
+    torch.testing.assert_close(object_in_hand_energy(pts, c, r), torch.tensor([0.01], dtype=torch.float64))
+    far = c + 1.0
+    torch.testing.assert_close(object_in_hand_energy(pts, far, r), torch.zeros(1, dtype=torch.float64))
+
+
+def test_self_penetration_sparse_equals_dense():
+    g = torch.Generator().manual_seed(1)
+    c = (torch.rand(4, 30, 3, generator=g, dtype=torch.float64) * 0.1).requires_grad_(True)
+    r = torch.rand(30, generator=g, dtype=torch.float64) * 0.02
+    pairs = torch.combinations(torch.arange(30), 2)
+    c2 = c.detach().clone().requires_grad_(True)
+    e, e_ref = self_penetration_energy(c, r, pairs), dense_self(c2, r, pairs)
+    torch.testing.assert_close(e, e_ref)
+    e.sum().backward()
+    e_ref.sum().backward()
+    torch.testing.assert_close(c.grad, c2.grad)
+    assert self_penetration_energy(c, r, torch.zeros(0, 2, dtype=torch.long)).abs().sum() == 0
+
+
+def test_hand_in_object_counts_only_inside_points():
+    sdf = torch.tensor([[0.01, -0.002, -0.003, 0.0]])
+    torch.testing.assert_close(hand_in_object_energy(sdf), torch.tensor([0.005]))
+
+
+def test_penetration_gradcheck_float64():
+    g = torch.Generator().manual_seed(2)
+    pts = torch.rand(50, 3, generator=g, dtype=torch.float64) * 0.1
+    c = (torch.rand(2, 6, 3, generator=g, dtype=torch.float64) * 0.1).requires_grad_(True)
+    r = torch.full((6,), 0.03, dtype=torch.float64)
+    assert torch.autograd.gradcheck(lambda x: object_in_hand_energy(pts, x, r), (c,))
+    pairs = torch.combinations(torch.arange(6), 2)
+    assert torch.autograd.gradcheck(lambda x: self_penetration_energy(x, r, pairs), (c,))
