@@ -24,10 +24,14 @@ def test_box_distance_sign_closest_normal_exact(box_sdf_eval, box_half, box_sdf)
     # outside, clamping to the box is the closest point
     out = d > 0
     np.testing.assert_allclose(c[out], np.clip(p[out], -box_half, box_half), atol=1e-12)
-    # normal: unit, one of the six axis directions
+    # normal (default "gradient" mode): unit; outside it is the direction from the closest
+    # point (the SDF gradient, also around edges and corners); inside a box the closest
+    # point lies on a face, so it is one of the six axis directions
     n = res.normal.numpy()
     np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0, atol=1e-12)
-    np.testing.assert_allclose(np.abs(n).max(axis=1), 1.0, atol=1e-12)
+    far = out & (d > 1e-9)
+    np.testing.assert_allclose(n[far], (p[far] - c[far]) / d[far, None], atol=1e-9)
+    np.testing.assert_allclose(np.abs(n[~out]).max(axis=1), 1.0, atol=1e-12)
 
 
 def test_box_face_normal_is_axis_for_face_region(box_sdf_eval):

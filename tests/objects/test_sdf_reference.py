@@ -73,3 +73,30 @@ def test_full_ycb_float32_close_to_float64_exact():
     np.testing.assert_allclose(
         np.abs(d64[0, :25].numpy()), _naive_unsigned(obj.mesh, p[0, :25].numpy()), atol=1e-12
     )
+
+
+def test_gradient_normal_is_differentiable_and_matches_finite_differences():
+    """Around a box edge/corner the SDF normal turns with the query point; its derivative
+    must equal finite differences (the grasp energy differentiates through it)."""
+    import torch
+
+    from graspsmith.objects import load_object
+    from graspsmith.tensor_cfg import TensorCfg
+
+    obj = load_object("primitive:box:x=0.1,y=0.1,z=0.1", tensor_cfg=TensorCfg(dtype=torch.float64))
+    # outside an edge (x, y beyond the box), outside a corner, and outside a face
+    p0 = torch.tensor([[[0.07, 0.08, 0.0], [0.07, 0.08, 0.09], [0.011, -0.013, 0.09]]], dtype=torch.float64)
+    p = p0.clone().requires_grad_(True)
+    n = obj.signed_distance(p).normal
+    expected_edge = torch.nn.functional.normalize(torch.tensor([0.02, 0.03, 0.0], dtype=torch.float64), dim=0)
+    torch.testing.assert_close(n[0, 0].detach(), expected_edge)
+    torch.testing.assert_close(n[0, 2].detach(), torch.tensor([0.0, 0.0, 1.0], dtype=torch.float64))
+    v = torch.tensor([0.3, -0.2, 0.5], dtype=torch.float64)
+    (g,) = torch.autograd.grad((n * v).sum(), p)
+    h = 1e-6
+    for i in range(3):
+        for k in range(3):
+            dp = torch.zeros_like(p0)
+            dp[0, i, k] = h
+            fd = ((obj.signed_distance(p0 + dp).normal - obj.signed_distance(p0 - dp).normal)[0, i] * v).sum() / (2 * h)
+            torch.testing.assert_close(g[0, i, k], fd, rtol=1e-5, atol=1e-7)

@@ -45,7 +45,7 @@ from graspsmith.errors import (
 
 _log = logging.getLogger(__name__)
 
-NormalMode = Literal["face", "smooth"]
+NormalMode = Literal["gradient", "face", "smooth"]
 
 #: Below this unsigned distance [m] the gradient direction is the face normal.
 _ZERO_DIST = 1e-12
@@ -59,8 +59,12 @@ class SdfCfg:
     """How the exact signed distance is evaluated.
 
     Attributes:
-        normal_mode: ``"face"`` -- the normal of the closest face (piecewise constant,
-            exact for flat-faced objects); ``"smooth"`` -- barycentric interpolation of
+        normal_mode: ``"gradient"`` (default) -- the unit gradient of the signed distance,
+            ``sign·(p − closest)/|p − closest|``, and the closest face's normal for points
+            on the surface: equal to the face normal wherever the closest point lies inside
+            a face, unique and continuous around edges and vertices, and invariant under
+            rigid motions of the mesh; ``"face"`` -- the normal of the closest face (piecewise constant,
+            exact for flat-faced objects; ambiguous for points nearest to an edge); ``"smooth"`` -- barycentric interpolation of
             angle-weighted vertex normals at the closest point (continuous; better on
             finely tessellated curved meshes, wrong near sharp box edges).
         sign_band: relative band (fraction of the mesh's bounding-box diagonal) within
@@ -75,15 +79,15 @@ class SdfCfg:
             tests per point; float32 queries never need it.
     """
 
-    normal_mode: NormalMode = "face"
+    normal_mode: NormalMode = "gradient"
     sign_band: float = 1e-3
     winding_accuracy: float = 2.0
     refine_float64: bool = True
 
     def __post_init__(self) -> None:
-        if self.normal_mode not in ("face", "smooth"):
+        if self.normal_mode not in ("gradient", "face", "smooth"):
             raise ConfigError(
-                f"SdfCfg.normal_mode must be 'face' or 'smooth', got {self.normal_mode!r}"
+                f"SdfCfg.normal_mode must be 'gradient', 'face' or 'smooth', got {self.normal_mode!r}"
             )
         if not (0.0 <= self.sign_band < 1.0):
             raise ConfigError(f"SdfCfg.sign_band must be in [0, 1), got {self.sign_band}")
@@ -123,7 +127,9 @@ class SignedDistanceResult:
         distance: (...,) signed distance [m], positive outside, negative inside;
             differentiable w.r.t. the query points.
         normal: (..., 3) unit outward surface normal at the closest point (see
-            :attr:`SdfCfg.normal_mode`); not differentiable (detached).
+            :attr:`SdfCfg.normal_mode`); in the default ``"gradient"`` mode it is
+            differentiable w.r.t. the query points (exact wherever the closest feature
+            does not change), in the other modes detached.
         closest: (..., 3) closest point on the surface, mesh frame [m]; detached.
         face: (...,) int64 index of the closest face.
     """
@@ -288,6 +294,40 @@ def closest_point_on_triangles(
         region == 1, aT, torch.where(region == 2, bT, torch.where(region == 3, cT, out))
     )
     return out.T.contiguous(), region
+
+
+def _differentiable_gradient_normal(
+    p: torch.Tensor, a: torch.Tensor, b: torch.Tensor, c: torch.Tensor,
+    region: torch.Tensor, fn: torch.Tensor, sign: torch.Tensor,
+) -> torch.Tensor:
+    """The SDF's unit gradient at ``p`` as a differentiable function of ``p``.
+
+    With the closest feature fixed (``region`` from the exact query), the closest point is a
+    smooth function of p: a vertex (constant), the projection on an edge, or the projection
+    on the face plane (where the normal is the constant face normal). So the normal's
+    derivative is exact wherever the closest feature does not change.
+
+    Args:
+        p: (M, 3) query points (with grad); a, b, c: (M, 3) corners of the closest faces;
+        region: (M,) as in :func:`closest_point_on_triangles`; fn: (M, 3) unit face normals;
+        sign: (M,) +1 outside, -1 inside.
+    Returns:
+        (M, 3) unit outward normals.
+    """
+    r = region.unsqueeze(-1)
+    e0 = torch.where(r == 4, a, torch.where(r == 5, b, c))
+    e1 = torch.where(r == 4, b, torch.where(r == 5, c, a))
+    edge = e1 - e0
+    t = ((p - e0) * edge).sum(-1, keepdim=True) / (edge * edge).sum(-1, keepdim=True).clamp_min(1e-300)
+    q_edge = e0 + t.clamp(0.0, 1.0) * edge
+    q_vtx = torch.where(r == 1, a, torch.where(r == 2, b, c))
+    q_face = p - ((p - a) * fn).sum(-1, keepdim=True) * fn
+    q = torch.where(r == 0, q_face, torch.where(r <= 3, q_vtx, q_edge))
+    diff = p - q
+    d = diff.norm(dim=-1, keepdim=True)
+    on_surface = d <= _ZERO_DIST
+    unit = diff * (sign.unsqueeze(-1) / d.clamp_min(_ZERO_DIST))
+    return torch.where(on_surface | (r == 0), fn, unit)
 
 
 # --------------------------------------------------------------------------------------
@@ -482,7 +522,9 @@ class MeshSdf:
             grad_dir = torch.where(
                 dist <= _ZERO_DIST, fn, diff * (sign / dist.clamp_min(_ZERO_DIST))
             )
-            if self.cfg.normal_mode == "face":
+            if self.cfg.normal_mode == "gradient":
+                normal = grad_dir
+            elif self.cfg.normal_mode == "face":
                 normal = fn
             else:
                 vn = t["vnT"]
@@ -491,6 +533,10 @@ class MeshSdf:
                 normal = normal / torch.sqrt((normal * normal).sum(0)).clamp_min(_ZERO_DIST)
             sdist = sign * dist
             closest, normal, grad_dir = cl.T, normal.T, grad_dir.T  # (M, 3) views
+        if self.cfg.normal_mode == "gradient" and points.requires_grad and torch.is_grad_enabled():
+            normal = _differentiable_gradient_normal(
+                points.reshape(-1, 3), aT.T, bT.T, cT.T, region, fn.T, sign
+            )
         distance = _SignedDistanceFn.apply(points.reshape(-1, 3), sdist, grad_dir)
         return SignedDistanceResult(
             distance=distance.reshape(lead),

@@ -37,6 +37,8 @@ from graspsmith.rigid.energy.qp import solve_box_lsq
 MIN_NORMAL_NORM = 1e-12
 #: Within this distance of n = −z, Frisvad's frame switches to its limit value [-].
 FRAME_POLE_EPS = 1e-12
+#: Below this (relative) tangential length a tangent reference is ignored for that contact.
+REFERENCE_TANGENT_EPS = 1e-6
 
 
 @dataclass(frozen=True)
@@ -89,8 +91,35 @@ def tangent_frame(normals: torch.Tensor) -> torch.Tensor:
     return torch.stack([t1, t2], -2)
 
 
+def tangent_frame_from_reference(normals: torch.Tensor, reference: torch.Tensor) -> torch.Tensor:
+    """Orthonormal tangents aligned with a reference direction.
+
+    ``t1`` is ``reference`` projected onto the tangent plane and normalised, ``t2 = n × t1``.
+    When the reference comes from a frame that moves with the hand (e.g. the contact link's
+    x-axis), the linearised cone turns with the hand, so the force-closure energy is
+    exactly invariant under a common rigid transform of hand and object. Where the
+    reference is (nearly) parallel to the normal, :func:`tangent_frame` is used.
+
+    Args:
+        normals: (..., 3) unit vectors.
+        reference: (..., 3) reference directions (any length).
+
+    Returns:
+        (..., 2, 3) tangents (t1, t2) with (t1, t2, n) right-handed and orthonormal.
+    """
+    proj = reference - (reference * normals).sum(-1, keepdim=True) * normals
+    norm = proj.norm(dim=-1, keepdim=True)
+    good = norm > REFERENCE_TANGENT_EPS * reference.norm(dim=-1, keepdim=True).clamp_min(1e-30)
+    t1 = proj / torch.where(good, norm, torch.ones_like(norm))
+    t2 = torch.linalg.cross(normals, t1)
+    fallback = tangent_frame(normals)
+    t = torch.stack([t1, t2], -2)
+    return torch.where(good[..., None], t, fallback)
+
+
 def friction_cone_edges(
-    normals: torch.Tensor, mu: float, n_edges: int, divide_by_k: bool = True
+    normals: torch.Tensor, mu: float, n_edges: int, divide_by_k: bool = True,
+    tangent_reference: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """Linearised friction-cone edge forces around the inward normal.
 
@@ -99,11 +128,16 @@ def friction_cone_edges(
         mu: friction coefficient [-].
         n_edges: K.
         divide_by_k: scale each edge by 1/K.
+        tangent_reference: optional (B, C, 3) directions that orient the cone's edges
+            (see :func:`tangent_frame_from_reference`); None uses :func:`tangent_frame`.
 
     Returns:
         (B, C, K, 3) unit (or 1/K-long) edge force directions pointing into the object.
     """
-    t = tangent_frame(normals)  # (B, C, 2, 3)
+    if tangent_reference is None:
+        t = tangent_frame(normals)  # (B, C, 2, 3)
+    else:
+        t = tangent_frame_from_reference(normals, tangent_reference)
     ang = torch.arange(n_edges, dtype=normals.dtype, device=normals.device) * (
         2 * math.pi / n_edges
     )
@@ -121,7 +155,8 @@ def _wrenches(forces: torch.Tensor, arm: torch.Tensor, torque_scale: float) -> t
 
 
 def wrench_matrix(
-    points: torch.Tensor, normals: torch.Tensor, center: torch.Tensor, cfg: ForceClosureCfg
+    points: torch.Tensor, normals: torch.Tensor, center: torch.Tensor, cfg: ForceClosureCfg,
+    tangent_reference: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """Friction-cone wrench matrix W.
 
@@ -137,7 +172,7 @@ def wrench_matrix(
     _check_shapes(points, normals, center)
     n = normals / normals.norm(dim=-1, keepdim=True).clamp_min(MIN_NORMAL_NORM)
     c = center if center.ndim == 2 else center.expand(points.shape[0], 3)
-    edges = friction_cone_edges(n, cfg.mu, cfg.n_cone_edges, cfg.divide_edges_by_k)
+    edges = friction_cone_edges(n, cfg.mu, cfg.n_cone_edges, cfg.divide_edges_by_k, tangent_reference)
     return _wrenches(edges, points - c[:, None, :], cfg.torque_scale)
 
 
@@ -189,6 +224,7 @@ def force_closure_energy(
     normals: torch.Tensor,
     center: torch.Tensor,
     cfg: ForceClosureCfg | None = None,
+    tangent_reference: torch.Tensor | None = None,
 ) -> ForceClosureResult:
     """Force-closure energy of a batch of grasps.
 
@@ -198,6 +234,10 @@ def force_closure_energy(
             (need not be unit length; they are normalised).
         center: (3,) or (B, 3) object centre c, object frame [m].
         cfg: energy constants; ``ForceClosureCfg()`` (the GraspQP reference form) if None.
+        tangent_reference: optional (B, C, 3) directions that orient each contact's
+            friction-cone edges (``graspqp`` variant); the grasp energy passes the contact
+            link's x-axis so the energy turns with the hand. None: a fixed world-based
+            tangent frame (:func:`tangent_frame`).
 
     Returns:
         :class:`ForceClosureResult`; ``energy`` is in the dtype of ``points`` and carries
@@ -215,8 +255,9 @@ def force_closure_energy(
     B = p.shape[0]
     zeros = p.new_zeros(B)
     if cfg.variant == "graspqp":
+        ref = None if tangent_reference is None else tangent_reference.to(torch.float64)
         W = _wrenches(
-            friction_cone_edges(n, cfg.mu, cfg.n_cone_edges, cfg.divide_edges_by_k),
+            friction_cone_edges(n, cfg.mu, cfg.n_cone_edges, cfg.divide_edges_by_k, ref),
             p - c[:, None, :],
             cfg.torque_scale,
         )
@@ -335,5 +376,6 @@ __all__ = [
     "force_closure_energy",
     "friction_cone_edges",
     "tangent_frame",
+    "tangent_frame_from_reference",
     "wrench_matrix",
 ]

@@ -90,7 +90,11 @@ class GraspEnergy:
 
         sd = self.obj.signed_distance(cp)
         e_dis = contact_distance_energy(sd.distance, sd.normal, cn_hand)
-        fc = force_closure_energy(cp, sd.normal, self.center, self.cfg.force_closure)
+        # Orient each friction cone by its contact link's x-axis, so E_FC turns with the hand
+        # (the energy is invariant under a common rigid motion of hand and object).
+        link = hand.candidate_links[contact_idx]  # (B, C)
+        ref = fk.link_rot.gather(1, link[..., None, None].expand(-1, -1, 3, 3))[..., :, 0]
+        fc = force_closure_energy(cp, sd.normal, self.center, self.cfg.force_closure, tangent_reference=ref)
 
         centers, radii = hand.collision_spheres(fk)
         e_pen = object_in_hand_energy(self.object_points, centers, radii)
