@@ -20,43 +20,59 @@ from graspsmith.rigid.synthesize import GraspSynthesizer
 from graspsmith.rigid.synthesize_cfg import SynthesisCfg
 
 
+def _median_ms(fn, reps: int) -> float:
+    times = []
+    for _ in range(reps):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return 1e3 * sorted(times)[len(times) // 2]
+
+
 def profile_energy(syn: GraspSynthesizer, batch: int, reps: int = 20) -> dict:
-    """Median time of the energy's parts for one batch (forward + backward)."""
+    """Median forward+backward time [ms] of each energy part, in isolation, for one batch."""
+    from graspsmith.rigid.energy.force_closure import force_closure_energy
+    from graspsmith.rigid.pose import HandPose
+
     gen = torch.Generator().manual_seed(0)
     pose, idx = syn.init.sample(batch, gen)
     hand, obj = syn.hand, syn.obj
-    from graspsmith.rigid.energy.force_closure import force_closure_energy
+    x0 = pose.flat().detach()
+    with torch.no_grad():
+        p0 = HandPose.from_flat(x0)
+        fk0 = hand.forward_kinematics(p0.translation, p0.rotation, p0.q)
+        cp0 = hand.contact_candidates(fk0)[0].gather(1, idx.unsqueeze(-1).expand(-1, -1, 3))
+        nrm0 = obj.signed_distance(cp0).normal
+        surf0 = hand.surface_points(fk0)
 
-    x = pose.flat().detach().requires_grad_(True)
-    parts: dict[str, list[float]] = {}
-
-    def timed(name, fn):
-        t = time.perf_counter()
-        r = fn()
-        parts.setdefault(name, []).append(time.perf_counter() - t)
-        return r
-
-    from graspsmith.rigid.pose import HandPose
-
-    for _ in range(reps):
+    def fk_part():
+        x = x0.clone().requires_grad_(True)
         p = HandPose.from_flat(x)
-        fk = timed("fk", lambda: hand.forward_kinematics(p.translation, p.rotation, p.q))
-        cp, cn = timed("contacts", lambda: hand.contact_candidates(fk))
-        g = idx.unsqueeze(-1).expand(-1, -1, 3)
-        pts = cp.gather(1, g)
-        sd = timed("sdf_exact", lambda: obj.signed_distance(pts))
-        timed("force_closure", lambda: force_closure_energy(pts, sd.normal, obj.center, syn.cfg.energy.force_closure))
-        c, r = timed("spheres", lambda: hand.collision_spheres(fk))
-        surf = timed("surface_pts", lambda: hand.surface_points(fk))
-        timed("sdf_grid", lambda: obj.signed_distance_grid(surf))
-        t = time.perf_counter()
-        e = syn.energy(p, idx).total.sum()
-        parts.setdefault("energy_total_fwd", []).append(time.perf_counter() - t)
-        t = time.perf_counter()
-        e.backward()
-        parts.setdefault("energy_total_bwd", []).append(time.perf_counter() - t)
-        x.grad = None
-    return {k: sorted(v)[len(v) // 2] * 1e3 for k, v in parts.items()}
+        fk = hand.forward_kinematics(p.translation, p.rotation, p.q)
+        c, _ = hand.contact_candidates(fk)
+        centers, _ = hand.collision_spheres(fk)
+        (c.sum() + centers.sum() + hand.surface_points(fk).sum()).backward()
+
+    def sdf_exact():
+        q = cp0.clone().requires_grad_(True)
+        obj.signed_distance(q).distance.sum().backward()
+
+    def sdf_grid():
+        q = surf0.clone().requires_grad_(True)
+        obj.signed_distance_grid(q).sum().backward()
+
+    def fc():
+        q = cp0.clone().requires_grad_(True)
+        n = nrm0.clone().requires_grad_(True)
+        force_closure_energy(q, n, obj.center, syn.cfg.energy.force_closure).energy.sum().backward()
+
+    def total():
+        x = x0.clone().requires_grad_(True)
+        syn.energy(HandPose.from_flat(x), idx).total.sum().backward()
+
+    return {name: _median_ms(fn, reps) for name, fn in
+            [("fk+points", fk_part), ("sdf_exact", sdf_exact), ("sdf_grid", sdf_grid),
+             ("force_closure", fc), ("energy_total", total)]}
 
 
 def main() -> None:
@@ -75,7 +91,7 @@ def main() -> None:
                            mala=replace(MalaCfg(), n_steps=args.steps), checkpoint_every=0)
         syn = GraspSynthesizer(cfg)
         prof = profile_energy(syn, args.batch)
-        print(f"\n[{hand}] energy parts (ms, median, batch {args.batch}): "
+        print(f"\n[{hand}] forward+backward (ms, median, batch {args.batch}): "
               + ", ".join(f"{k} {v:.2f}" for k, v in prof.items()))
         t = time.perf_counter()
         gs = syn.run_batch(0, args.batch)
