@@ -1,4 +1,4 @@
-"""FK timing of a hand: ``python -m graspsmith.hands.bench allegro shadow --threads 2``.
+"""FK timing of a hand: ``python benchmarks/bench_hands.py allegro shadow --threads 2``.
 
 Times forward kinematics plus contact candidates (or link poses only, ``--fk-only``)
 (forward), and the same followed by a backward pass to root pose and joints
