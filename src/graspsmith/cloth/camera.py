@@ -155,6 +155,7 @@ def render_point_cloud(vertices: np.ndarray, faces: np.ndarray, camera: DepthCam
     dist = np.linalg.norm(v[tri] - loc[:, None, :], axis=2)
     vid = tri[np.arange(len(tri)), dist.argmin(axis=1)]
     if camera.depth_noise_std > 0:
+        assert rng is not None  # checked at the top
         depth = depth + rng.normal(0.0, camera.depth_noise_std, size=depth.shape)
         loc = T[:3, 3] + (d_cam * depth[:, None]) @ T[:3, :3].T
     return PointCloud(points=loc, face_index=face, vertex_index=vid, pixels=pix.astype(np.int64),

@@ -36,6 +36,7 @@ import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -45,10 +46,13 @@ from graspsmith.cloth.types import ClothAsset, ClothState
 from graspsmith.data.atomic import atomic_path
 from graspsmith.errors import StoreError
 
+if TYPE_CHECKING:  # scoring is optional at run time (see compute_scores)
+    from graspsmith.cloth.scoring import NormalMode
+
 FORMAT_NAME = "graspsmith.cloth_sample"
 FORMAT_VERSION = 1
 #: The scoring modes stored in ``/scores``.
-SCORE_MODES = ("face", "up")
+SCORE_MODES: tuple[NormalMode, ...] = ("face", "up")
 
 
 @dataclass(frozen=True)
@@ -216,8 +220,9 @@ def read_sample(path: str | Path) -> ClothSample:
             info = json.loads(f.attrs["info_json"])
             state = ClothState(asset=asset, vertices=f["mesh/vertices"][()], info=info)
             pcg = f["point_cloud"]
-            cam = json.loads(pcg.attrs["camera_json"])
-            cam = DepthCamera(**{k: tuple(v) if isinstance(v, list) else v for k, v in cam.items()})
+            cam_json = json.loads(pcg.attrs["camera_json"])
+            cam_kw: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in cam_json.items()}
+            cam = DepthCamera(**cam_kw)
             pc = PointCloud(
                 points=pcg["points"][()], face_index=pcg["face_index"][()],
                 vertex_index=pcg["vertex_index"][()], pixels=pcg["pixels"][()],

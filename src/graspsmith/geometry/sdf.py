@@ -186,14 +186,14 @@ def _warp() -> tuple[Any, Any, Any]:
     @wp.kernel
     def query_nosign(
         mesh: wp.uint64,
-        pts: wp.array(dtype=wp.vec3),
-        face: wp.array(dtype=wp.int32),
-        sign: wp.array(dtype=wp.float32),
+        pts: wp.array(dtype=wp.vec3),  # type: ignore[valid-type]  # warp kernel annotation
+        face: wp.array(dtype=wp.int32),  # type: ignore[valid-type]  # warp kernel annotation
+        sign: wp.array(dtype=wp.float32),  # type: ignore[valid-type]  # warp kernel annotation
     ):
         i = wp.tid()
         r = wp.mesh_query_point_no_sign(mesh, pts[i], 1.0e10)
-        if r.result:
-            face[i] = r.face
+        if r.result:  # type: ignore[attr-defined]  # warp stubs omit MeshQueryPoint fields
+            face[i] = r.face  # type: ignore[attr-defined]  # warp stubs omit MeshQueryPoint fields
         else:
             face[i] = -1
         sign[i] = 1.0
@@ -201,16 +201,16 @@ def _warp() -> tuple[Any, Any, Any]:
     @wp.kernel
     def query_winding(
         mesh: wp.uint64,
-        pts: wp.array(dtype=wp.vec3),
+        pts: wp.array(dtype=wp.vec3),  # type: ignore[valid-type]  # warp kernel annotation
         accuracy: wp.float32,
-        face: wp.array(dtype=wp.int32),
-        sign: wp.array(dtype=wp.float32),
+        face: wp.array(dtype=wp.int32),  # type: ignore[valid-type]  # warp kernel annotation
+        sign: wp.array(dtype=wp.float32),  # type: ignore[valid-type]  # warp kernel annotation
     ):
         i = wp.tid()
         r = wp.mesh_query_point_sign_winding_number(mesh, pts[i], 1.0e10, accuracy, 0.5)
-        if r.result:
-            face[i] = r.face
-            sign[i] = r.sign
+        if r.result:  # type: ignore[attr-defined]  # warp stubs omit MeshQueryPoint fields
+            face[i] = r.face  # type: ignore[attr-defined]  # warp stubs omit MeshQueryPoint fields
+            sign[i] = r.sign  # type: ignore[attr-defined]  # warp stubs omit MeshQueryPoint fields
         else:
             face[i] = -1
             sign[i] = 1.0
@@ -406,15 +406,17 @@ class MeshSdf:
     def _t(self, device: torch.device, dtype: torch.dtype) -> dict[str, torch.Tensor]:
         key = (str(device), dtype)
         if key not in self._tensors:
-            kw = {"device": device, "dtype": dtype}
+            def t(a: np.ndarray) -> torch.Tensor:
+                return torch.as_tensor(a, device=device, dtype=dtype)
+
             self._tensors[key] = {
-                "v": torch.as_tensor(self.vertices, **kw),
-                "vT": torch.as_tensor(self.vertices.T.copy(), **kw),  # (3, V)
-                "fnT": torch.as_tensor(self.face_normals.T.copy(), **kw),  # (3, F)
-                "vnT": torch.as_tensor(self.vertex_normals.T.copy(), **kw),  # (3, V)
+                "v": t(self.vertices),
+                "vT": t(self.vertices.T.copy()),  # (3, V)
+                "fnT": t(self.face_normals.T.copy()),  # (3, F)
+                "vnT": t(self.vertex_normals.T.copy()),  # (3, V)
                 "f": torch.as_tensor(self.faces, device=device),
-                "fn": torch.as_tensor(self.face_normals, **kw),
-                "vn": torch.as_tensor(self.vertex_normals, **kw),
+                "fn": t(self.face_normals),
+                "vn": t(self.vertex_normals),
                 "nbr": torch.as_tensor(self.face_neighbours, device=device),
                 "enbr": torch.as_tensor(self.edge_neighbours, device=device),
             }

@@ -209,6 +209,7 @@ def synthesize(
         computed += 1
         if shard is not None:
             write_grasp_set(shard, gs, syn.meta())
+        if ckpt is not None:  # set together with shard
             with contextlib.suppress(FileNotFoundError):
                 ckpt.unlink()
         sets.append(gs)

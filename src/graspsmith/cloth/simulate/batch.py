@@ -23,6 +23,7 @@ import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -90,7 +91,7 @@ class SimBatchConfig:
         cr["base"] = ClothPhysics(**cr["base"])
         for k in ("lift_height_range", "mass_range", "tension_range", "bending_range"):
             cr[k] = tuple(cr[k])
-        cam = {k: tuple(v) if isinstance(v, list) else v for k, v in d.pop("camera").items()}
+        cam: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in d.pop("camera").items()}
         return cls(crumple=CrumpleParams(**cr), camera=DepthCamera(**cam), **d)
 
 
@@ -238,7 +239,7 @@ def run_batch(cfg: SimBatchConfig, out: str | Path, num: int, workers: int = 1,
                 while queue or running:
                     while queue and len(running) < workers:
                         i = queue.pop(0)
-                        p = ctx.Process(target=_worker, args=(cfg_dict, i, str(path)), daemon=True)
+                        p: mp.process.BaseProcess = ctx.Process(target=_worker, args=(cfg_dict, i, str(path)), daemon=True)
                         saved, sys.path[:] = list(sys.path), child_path
                         try:
                             p.start()

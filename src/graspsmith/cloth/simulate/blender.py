@@ -19,6 +19,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from typing import Any
 
 import numpy as np
 
@@ -112,7 +113,7 @@ class _Scene:
         table.collision.thickness_outer = 0.001
         table.collision.cloth_friction = physics.friction
         self.pin = obj.vertex_groups.new(name="pin")
-        self.grippers = []
+        self.grippers: list[Any] = []  # bpy Empty objects (bpy has no type stubs)
         self.release_mix = None
 
     def add_gripper(self, ids: np.ndarray, times: np.ndarray, disp: np.ndarray) -> None:

@@ -76,7 +76,8 @@ class MalaStar:
         pose, idx = init_fn(batch_size, generator)
         self.x = pose.flat().detach()
         self.idx = idx
-        self.kw = {"dtype": self.x.dtype, "device": self.x.device}
+        self.dtype: torch.dtype = self.x.dtype
+        self.device: torch.device = self.x.device
         self.k = torch.zeros(batch_size, dtype=torch.long, device=self.x.device)
         self.v = torch.zeros_like(self.x)
         self.step_count = 0
@@ -91,6 +92,8 @@ class MalaStar:
             finite = torch.isfinite(e)
             # Only finite samples enter the backward pass: NaN never spreads.
             torch.where(finite, e, torch.zeros_like(e)).sum().backward()
+        # backward() above always fills the grad of the leaf x (it raises if e has no graph).
+        assert x.grad is not None
         g = x.grad.detach()
         g = torch.where(self.frozen, torch.zeros_like(g), g)
         bad = ~finite | ~torch.isfinite(g).all(-1)
@@ -101,7 +104,7 @@ class MalaStar:
     # -- one step -----------------------------------------------------------------------
     def step(self) -> StepStats:
         cfg, B = self.cfg, self.B
-        s = cfg.step_size * cfg.step_decay ** torch.div(self.k, cfg.stepsize_period, rounding_mode="floor").to(self.kw["dtype"])
+        s = cfg.step_size * cfg.step_decay ** torch.div(self.k, cfg.stepsize_period, rounding_mode="floor").to(self.dtype)
         g = self.grad
         if cfg.grad_clip is not None:
             g = g.clamp(-cfg.grad_clip, cfg.grad_clip)
@@ -112,7 +115,7 @@ class MalaStar:
         x_new = torch.where(self.frozen, self.x, x_new)
 
         idx_new = self.idx.clone()
-        switch = torch.rand(idx_new.shape, generator=self.gen, **self.kw) < cfg.switch_probability
+        switch = torch.rand(idx_new.shape, generator=self.gen, dtype=self.dtype, device=self.device) < cfg.switch_probability
         n_switch = int(switch.sum())
         if n_switch:
             pick = torch.randint(0, len(self.allowed), (n_switch,), generator=self.gen, device=idx_new.device)
@@ -131,17 +134,17 @@ class MalaStar:
         n_reset = int(reset.sum())
         if n_reset:
             pose_r, idx_r = self.init_fn(n_reset, self.gen)
-            x_new[reset] = pose_r.flat().detach().to(**self.kw)
+            x_new[reset] = pose_r.flat().detach().to(dtype=self.dtype, device=self.device)
             idx_new[reset] = idx_r
             self.k[reset] = 0
             self.v[reset] = 0
 
         e_new, g_new, terms_new = self._evaluate(x_new, idx_new)
 
-        temp = cfg.start_temperature * cfg.temperature_decay ** torch.div(self.k, cfg.annealing_period, rounding_mode="floor").to(self.kw["dtype"])
+        temp = cfg.start_temperature * cfg.temperature_decay ** torch.div(self.k, cfg.annealing_period, rounding_mode="floor").to(self.dtype)
         if cfg.adaptive_temperature:
             temp = temp * (1 + torch.distributions.Normal(0.0, 1.0).cdf(z.clamp(-10, 10)))
-        u = torch.rand(B, generator=self.gen, **self.kw)
+        u = torch.rand(B, generator=self.gen, dtype=self.dtype, device=self.device)
         with torch.no_grad():
             ratio = torch.exp(((self.energy - e_new) / temp).clamp(max=0.0))
             ratio = torch.where(torch.isfinite(self.energy), ratio, torch.ones_like(ratio))
@@ -161,7 +164,7 @@ class MalaStar:
             step=self.step_count,
             energy_mean=float(fin.mean()) if fin.numel() else float("nan"),
             energy_min=float(fin.min()) if fin.numel() else float("nan"),
-            acceptance=float(accept.to(self.kw["dtype"]).mean()),
+            acceptance=float(accept.to(self.dtype).mean()),
             resets=n_reset,
             temperature=float(temp.mean()),
             step_size=float(s.mean()),
@@ -189,10 +192,10 @@ class MalaStar:
         }
 
     def load_state_dict(self, state: dict) -> None:
-        self.x = state["x"].to(**self.kw)
+        self.x = state["x"].to(dtype=self.dtype, device=self.device)
         self.idx = state["idx"].to(self.idx.device)
         self.k = state["k"].to(self.k.device)
-        self.v = state["v"].to(**self.kw)
+        self.v = state["v"].to(dtype=self.dtype, device=self.device)
         self.step_count = int(state["step_count"])
         self.gen.set_state(state["generator"])
         self.energy, self.grad, self.terms = self._evaluate(self.x, self.idx)
