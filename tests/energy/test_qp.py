@@ -153,3 +153,67 @@ def test_bad_inputs_raise():
         solve_box_lsq(torch.zeros(2, 6, 48), lower=2.0, upper=1.0)
     with pytest.raises(ConfigError):
         solve_box_lsq(torch.zeros(2, 6, 48), max_iter=0)
+
+
+# --- NumPy (CPU) and torch interior-point loops -------------------------------------------
+
+
+@pytest.mark.parametrize("B", [1, 7, 64])
+def test_numpy_and_torch_backends_agree(B):
+    torch.manual_seed(B)
+    W = random_wrench_like(B)
+    lo = 1.0 + 0.5 * torch.rand(B, W.shape[-1], dtype=torch.float64)
+    for lower, upper in ((LO, HI), (lo, lo + 20.0)):
+        a = solve_box_lsq(W, lower, upper, backend="numpy")
+        b = solve_box_lsq(W, lower, upper, backend="torch")
+        assert bool(a.converged.all()) and bool(b.converged.all())
+        # the same optimum to round-off (each side is certified to its gap)
+        tol = (a.gap + b.gap).max() + 1e-13 * (1 + b.value.abs().max())
+        assert float((a.value - b.value).abs().max()) <= float(tol)
+        assert bool((a.gap <= 1e-11 + 1e-9 * a.value).all())
+        # the iterates differ only by round-off, so the iteration counts agree (almost) always
+        assert float((a.iterations == b.iterations).double().mean()) >= 0.9
+
+
+def test_numpy_backend_certificate_against_scipy_at_any_iteration_cap():
+    W = random_wrench_like(16, closure_share=0.0)
+    e_star, _ = scipy_exact(W)
+    for max_iter in (1, 2, 5):
+        res = solve_box_lsq(W, LO, HI, max_iter=max_iter, backend="numpy")
+        ref = solve_box_lsq(W, LO, HI, max_iter=max_iter, backend="torch")
+        assert bool((res.value - e_star <= res.gap + 1e-9).all())
+        assert bool((res.lower_bound <= e_star + 1e-9).all())
+        assert res.iterations.tolist() == ref.iterations.tolist()
+        torch.testing.assert_close(res.value, ref.value, rtol=1e-9, atol=1e-12)
+
+
+def test_numpy_backend_isolates_non_finite_problems_like_torch():
+    W = random_wrench_like(5)
+    W[1, 2, 3] = float("nan")
+    a = solve_box_lsq(W, backend="numpy")
+    b = solve_box_lsq(W, backend="torch")
+    assert a.finite.tolist() == b.finite.tolist() == [True, False, True, True, True]
+    assert a.converged.tolist() == b.converged.tolist()
+    assert bool(torch.isnan(a.gamma[1]).all()) and int(a.iterations[1]) == 0
+    torch.testing.assert_close(a.value, b.value, rtol=1e-9, atol=1e-12, equal_nan=True)
+
+
+def test_cholesky_inverse_factor_matches_lapack():
+    from graspsmith.rigid.energy.qp_numpy import cholesky_inverse_factor
+
+    rng = np.random.default_rng(0)
+    A = rng.standard_normal((20, 6, 9)) * np.logspace(-3, 3, 9)  # badly scaled columns
+    M = np.eye(6) + A @ A.transpose(0, 2, 1)
+    Linv = cholesky_inverse_factor(M)
+    L = np.linalg.cholesky(M)
+    np.testing.assert_allclose(Linv @ L, np.broadcast_to(np.eye(6), M.shape), atol=1e-9)
+    np.testing.assert_array_equal(np.triu(Linv, 1), 0.0)
+    # not positive definite: NaN, never an exception
+    with np.errstate(invalid="ignore"):
+        bad = cholesky_inverse_factor(-np.broadcast_to(np.eye(3), (2, 3, 3)).copy())
+    assert np.isnan(bad).any()
+
+
+def test_backend_argument_is_validated():
+    with pytest.raises(ConfigError):
+        solve_box_lsq(torch.zeros(2, 6, 48), backend="jax")

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import torch
 
 from graspsmith.errors import ConfigError, ShapeError
+from graspsmith.rigid.energy import qp_numpy
 
 _LOG = logging.getLogger(__name__)
 
@@ -117,6 +118,7 @@ def solve_box_lsq(
     tol_abs: float = 1e-11,
     max_iter: int = 60,
     polish: bool = True,
+    backend: str = "auto",
 ) -> BoxLsqResult:
     """Solve ``min ‖W γ‖² s.t. lower ≤ γ ≤ upper`` for a batch, to a certified tolerance.
 
@@ -131,6 +133,11 @@ def solve_box_lsq(
         max_iter: iteration cap; problems not converged by then get ``converged = False``.
         polish: finish with one batched active-set polish step (kept per problem only where
             it lowers the certified gap).
+        backend: where the interior-point loop runs: ``"numpy"`` (CPU only; several times
+            faster than torch at these sizes, where the cost is per-operation overhead),
+            ``"torch"`` (any device), or ``"auto"``: numpy for CPU tensors, torch otherwise.
+            Both run the same algorithm and agree to float64 round-off; the polish and the
+            certificate of the result are computed in torch either way.
 
     Returns:
         :class:`BoxLsqResult`. Never raises for non-finite values inside W: those problems
@@ -146,6 +153,10 @@ def solve_box_lsq(
         raise ConfigError(f"tolerances must be >= 0 and not both 0, got {tol_rel=}, {tol_abs=}")
     if max_iter < 1:
         raise ConfigError(f"max_iter must be >= 1, got {max_iter}")
+    if backend not in ("auto", "numpy", "torch"):
+        raise ConfigError(f"backend must be 'auto', 'numpy' or 'torch', got {backend!r}")
+    if backend == "numpy" and W.device.type != "cpu":
+        raise ConfigError(f"backend 'numpy' needs a CPU tensor, got W on {W.device}")
     B, m, n = W.shape
     W = W.detach().to(torch.float64)
     lo = _bounds(lower, B, n, W, "lower")
@@ -155,6 +166,52 @@ def solve_box_lsq(
 
     finite = torch.isfinite(W).flatten(1).all(-1)  # (B,)
     W = torch.where(finite[:, None, None], W, torch.zeros_like(W))
+    opts = dict(tol_rel=tol_rel, tol_abs=tol_abs, max_iter=max_iter)
+    if backend == "numpy" or (backend == "auto" and W.device.type == "cpu"):
+        it = qp_numpy.ipm_loop(
+            W.numpy(), lo.numpy(), hi.numpy(), finite.numpy(),
+            step_to_boundary=STEP_TO_BOUNDARY, refine=REFINE,
+            refine_predictor=REFINE_PREDICTOR, **opts,
+        )
+        best = torch.from_numpy(it.state).transpose(0, 1)  # (6, B, n) as the torch loop's
+        best_value, best_bound = torch.from_numpy(it.value), torch.from_numpy(it.bound)
+        iters = torch.from_numpy(it.iterations)
+    else:
+        best, best_value, best_bound, iters = _ipm_loop_torch(W, lo, hi, finite, **opts)
+
+    x, s1, s2, z1, z2, _ = best.unbind(0)
+    x = x.clamp(lo, hi)
+    value, bound = best_value, best_bound
+    if polish:
+        x, value, bound = _polish(W, x, s1, s2, z1, z2, lo, hi, value, bound)
+    gap = value - bound
+    converged = finite & (gap <= tol_abs + tol_rel * value)
+    rd = (_mtv(W, _mv(W, x)) - z1 + z2).abs().amax(-1)
+    comp = torch.maximum(s1 * z1, s2 * z2).amax(-1)
+    kkt = torch.maximum(rd, comp)
+    nan = torch.full_like(value, float("nan"))
+    if not bool(finite.all()):
+        _LOG.warning("solve_box_lsq: %d of %d problems have non-finite W", int((~finite).sum()), B)
+    return BoxLsqResult(
+        gamma=torch.where(finite[:, None], x, torch.full_like(x, float("nan"))),
+        value=torch.where(finite, value, nan),
+        lower_bound=torch.where(finite, bound, nan),
+        gap=torch.where(finite, gap, nan),
+        kkt_residual=torch.where(finite, kkt, nan),
+        iterations=iters,
+        converged=converged,
+        finite=finite,
+    )
+
+
+def _ipm_loop_torch(W, lo, hi, finite, *, tol_rel, tol_abs, max_iter):
+    """The interior-point loop in torch (any device); qp_numpy.ipm_loop is its CPU twin.
+
+    W: (B, m, n) float64 with non-finite problems zeroed, lo/hi: (B, n), finite: (B,) bool.
+    Returns the best iterate ``(6, B, n)`` (x, s1, s2, z1, z2, WᵀWx), its value and bound
+    (B,) and the iteration counts (B,) int64.
+    """
+    B, m, n = W.shape
     eye = torch.eye(m, dtype=W.dtype, device=W.device)
 
     # State: x, slacks s1 = x − lo and s2 = hi − x kept as separate variables (so that they
@@ -202,29 +259,7 @@ def solve_box_lsq(
         best_bound = best_bound.index_copy(0, bi, bn[better])
         _LOG.debug("box-lsq iter %d: %d active", it, idx.numel())
 
-    x, s1, s2, z1, z2, _ = best.unbind(0)
-    x = x.clamp(lo, hi)
-    value, bound = best_value, best_bound
-    if polish:
-        x, value, bound = _polish(W, x, s1, s2, z1, z2, lo, hi, value, bound)
-    gap = value - bound
-    converged = finite & (gap <= tol_abs + tol_rel * value)
-    rd = (_mtv(W, _mv(W, x)) - z1 + z2).abs().amax(-1)
-    comp = torch.maximum(s1 * z1, s2 * z2).amax(-1)
-    kkt = torch.maximum(rd, comp)
-    nan = torch.full_like(value, float("nan"))
-    if not bool(finite.all()):
-        _LOG.warning("solve_box_lsq: %d of %d problems have non-finite W", int((~finite).sum()), B)
-    return BoxLsqResult(
-        gamma=torch.where(finite[:, None], x, torch.full_like(x, float("nan"))),
-        value=torch.where(finite, value, nan),
-        lower_bound=torch.where(finite, bound, nan),
-        gap=torch.where(finite, gap, nan),
-        kkt_residual=torch.where(finite, kkt, nan),
-        iterations=iters,
-        converged=converged,
-        finite=finite,
-    )
+    return best, best_value, best_bound, iters
 
 
 def _polish(W, x, s1, s2, z1, z2, lo, hi, value, bound):
