@@ -208,10 +208,25 @@ def test_cholesky_inverse_factor_matches_lapack():
     L = np.linalg.cholesky(M)
     np.testing.assert_allclose(Linv @ L, np.broadcast_to(np.eye(6), M.shape), atol=1e-9)
     np.testing.assert_array_equal(np.triu(Linv, 1), 0.0)
-    # not positive definite: NaN, never an exception
+    # not positive definite: the non-positive pivots' directions are dropped, no exception
+    np.testing.assert_array_equal(
+        cholesky_inverse_factor(-np.broadcast_to(np.eye(3), (2, 3, 3)).copy()), 0.0
+    )
+    semi = np.diag([4.0, 0.0, 1.0])[None]
+    np.testing.assert_allclose(cholesky_inverse_factor(semi)[0], np.diag([0.5, 0.0, 1.0]))
     with np.errstate(invalid="ignore"):
-        bad = cholesky_inverse_factor(-np.broadcast_to(np.eye(3), (2, 3, 3)).copy())
-    assert np.isnan(bad).any()
+        assert np.isnan(cholesky_inverse_factor(np.full((1, 2, 2), np.nan))).any()
+
+
+def test_numpy_backend_is_never_worse_than_torch():
+    """Unconverged NumPy problems are re-solved in torch and the smaller gap is kept."""
+    W = random_wrench_like(24, closure_share=0.0)
+    for max_iter in (2, 4):
+        a = solve_box_lsq(W, max_iter=max_iter, backend="numpy")
+        b = solve_box_lsq(W, max_iter=max_iter, backend="torch")
+        assert not bool(b.converged.all())
+        assert bool((a.gap <= b.gap).all())
+        assert a.converged.sum() >= b.converged.sum()
 
 
 def test_backend_argument_is_validated():

@@ -46,6 +46,11 @@ REFINE_PREDICTOR = False
 #: The polish snaps a variable to a bound when its slack is below its dual and below this
 #: fraction of the box width.
 POLISH_SNAP = 1e-3
+#: ``backend="auto"`` runs the interior-point loop in NumPy for CPU tensors with at most this
+#: many problems, in torch otherwise. Measured on the 2-core CPU (docs/bench_force_closure.md,
+#: "Small-batch solver speed"): NumPy is ~2–3× faster at B ≤ 256, where the cost is
+#: per-operation overhead; at B = 1024 torch's two intra-op threads catch up.
+NUMPY_MAX_BATCH = 512
 
 
 @dataclass(frozen=True)
@@ -135,7 +140,8 @@ def solve_box_lsq(
             it lowers the certified gap).
         backend: where the interior-point loop runs: ``"numpy"`` (CPU only; several times
             faster than torch at these sizes, where the cost is per-operation overhead),
-            ``"torch"`` (any device), or ``"auto"``: numpy for CPU tensors, torch otherwise.
+            ``"torch"`` (any device), or ``"auto"``: numpy for CPU tensors with
+            B ≤ :data:`NUMPY_MAX_BATCH`, torch otherwise.
             Both run the same algorithm and agree to float64 round-off; the polish and the
             certificate of the result are computed in torch either way.
 
@@ -164,16 +170,50 @@ def solve_box_lsq(
     if not bool((hi > lo).all()):
         raise ConfigError(f"upper must exceed lower everywhere; got lower={lower}, upper={upper}")
 
+    use_numpy = backend == "numpy" or (
+        backend == "auto" and W.device.type == "cpu" and B <= NUMPY_MAX_BATCH
+    )
+    opts = dict(tol_rel=tol_rel, tol_abs=tol_abs, max_iter=max_iter, polish=polish)
+    res = _solve(W, lo, hi, use_numpy=use_numpy, **opts)
+    if use_numpy:
+        # The NumPy loop differs from the torch loop by round-off only, but on a nearly
+        # singular problem round-off decides whether (and when) the interior point
+        # converges. Problems that did not converge are solved again in torch; the result
+        # with the smaller certified gap is kept, so the NumPy path is never worse.
+        retry = (res.finite & ~res.converged).nonzero().squeeze(-1)
+        if retry.numel():
+            again = _solve(W[retry], lo[retry], hi[retry], use_numpy=False, **opts)
+            take = again.gap < res.gap[retry]
+            res = _merge(res, retry[take], again, take.nonzero().squeeze(-1))
+    if not bool(res.finite.all()):
+        _LOG.warning(
+            "solve_box_lsq: %d of %d problems have non-finite W", int((~res.finite).sum()), B
+        )
+    return res
+
+
+def _merge(res: BoxLsqResult, at: torch.Tensor, other: BoxLsqResult, rows: torch.Tensor):
+    """``res`` with its problems ``at`` replaced by ``other``'s problems ``rows``."""
+    fields = {}
+    for name in BoxLsqResult.__dataclass_fields__:
+        t = getattr(res, name).clone()
+        t[at] = getattr(other, name)[rows]
+        fields[name] = t
+    return BoxLsqResult(**fields)
+
+
+def _solve(W, lo, hi, *, use_numpy, tol_rel, tol_abs, max_iter, polish) -> BoxLsqResult:
+    """:func:`solve_box_lsq` after validation; W (B, m, n) float64, lo/hi (B, n)."""
     finite = torch.isfinite(W).flatten(1).all(-1)  # (B,)
     W = torch.where(finite[:, None, None], W, torch.zeros_like(W))
     opts = dict(tol_rel=tol_rel, tol_abs=tol_abs, max_iter=max_iter)
-    if backend == "numpy" or (backend == "auto" and W.device.type == "cpu"):
+    if use_numpy:
         it = qp_numpy.ipm_loop(
             W.numpy(), lo.numpy(), hi.numpy(), finite.numpy(),
             step_to_boundary=STEP_TO_BOUNDARY, refine=REFINE,
             refine_predictor=REFINE_PREDICTOR, **opts,
         )
-        best = torch.from_numpy(it.state).transpose(0, 1)  # (6, B, n) as the torch loop's
+        best = torch.from_numpy(it.state)
         best_value, best_bound = torch.from_numpy(it.value), torch.from_numpy(it.bound)
         iters = torch.from_numpy(it.iterations)
     else:
@@ -190,8 +230,6 @@ def solve_box_lsq(
     comp = torch.maximum(s1 * z1, s2 * z2).amax(-1)
     kkt = torch.maximum(rd, comp)
     nan = torch.full_like(value, float("nan"))
-    if not bool(finite.all()):
-        _LOG.warning("solve_box_lsq: %d of %d problems have non-finite W", int((~finite).sum()), B)
     return BoxLsqResult(
         gamma=torch.where(finite[:, None], x, torch.full_like(x, float("nan"))),
         value=torch.where(finite, value, nan),

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-_SIGN = np.array([1.0, -1.0])[None, :, None]  # ds1 = +dx + rp1, ds2 = −dx − rp2
+_SIGN = np.array([1.0, -1.0])[:, None, None]  # ds1 = +dx + rp1, ds2 = −dx − rp2
 
 
 @dataclass(frozen=True)
@@ -33,7 +33,7 @@ class IpmIterate:
     """Best interior-point iterate of each problem (NumPy arrays, float64 unless noted).
 
     Attributes:
-        state: (B, 6, n) x, s1, s2, z1, z2 and g = WᵀWx of the iterate with the smallest
+        state: (6, B, n) x, s1, s2, z1, z2 and g = WᵀWx of the iterate with the smallest
             certified gap (see :func:`graspsmith.rigid.energy.qp.solve_box_lsq`).
         value: (B,) ‖Wx‖² at clamp(x, lower, upper).
         bound: (B,) the certified lower bound on E* at that point.
@@ -56,20 +56,27 @@ def cholesky_inverse_factor(M: np.ndarray) -> np.ndarray:
 
     Gaussian elimination without pivoting on ``[M | I]`` (stable for SPD M, the same
     arithmetic as a Cholesky factorisation followed by forward substitution on I), one
-    vectorised row operation per column. Never raises: a problem whose M is not
-    numerically positive definite gets NaN (from the square root of a non-positive pivot)
-    or non-finite entries, and its step is then rejected by the caller.
+    vectorised row operation per column. Never raises; non-finite M gives non-finite
+    entries (the caller then rejects the step).
     """
     b, m, _ = M.shape
-    G = np.zeros((b, m, 2 * m))
-    G[:, :, :m] = M
-    G[:, :, m:] = np.eye(m)
-    for j in range(m - 1):
-        f = G[:, j + 1 :, j] / G[:, j, j, None]  # (b, m−j−1) multipliers
-        G[:, j + 1 :, j:] -= f[:, :, None] * G[:, j, None, j:]
+    # Batch axis last, so that every row operation runs over contiguous (…, b) blocks.
+    G = np.zeros((m, 2 * m, b))
+    G[:, :m] = M.transpose(1, 2, 0)
+    G[:, m:] = np.eye(m)[:, :, None]
+    d = np.empty((m, b))  # pivots
+    for j in range(m):
+        # A pivot that is not positive (M not numerically positive definite) is replaced by
+        # +inf: that direction is dropped from the Woodbury correction (row j of L⁻¹ = 0),
+        # as in the modified Cholesky factorisations of interior-point codes (S. Wright,
+        # "Modified Cholesky factorizations in interior-point algorithms for linear
+        # programming", SIAM J. Optim. 9, 1999).
+        d[j] = np.where(G[j, j] > 0, G[j, j], np.inf)
+        if j + 1 < m:
+            f = G[j + 1 :, j] / d[j]  # (m−j−1, b) multipliers
+            G[j + 1 :, j:] -= f[:, None, :] * G[j, None, j:]
     # Now G = [D·Uᵀ | U⁻¹] with M = U D Uᵀ, U unit lower triangular: L⁻¹ = D^(−1/2) U⁻¹.
-    d = np.diagonal(G[:, :, :m], axis1=1, axis2=2)  # (b, m) pivots
-    return G[:, :, m:] / np.sqrt(d)[:, :, None]
+    return np.ascontiguousarray((G[:, m:] / np.sqrt(d)[:, None, :]).transpose(2, 0, 1))
 
 
 def certificate(W, Wt, x, lo, hi):
@@ -86,24 +93,25 @@ def certificate(W, Wt, x, lo, hi):
     return value, bound, a
 
 
-def mehrotra_step(W, Wt, S, lo, hi, step_to_boundary, refine, refine_predictor):
+def mehrotra_step(W, Wr, Wt, S, lo, hi, step_to_boundary, refine, refine_predictor):
     """One predictor-corrector iteration; see ``qp._mehrotra_step``.
 
-    S: (b, 6, n) x, s1, s2, z1, z2, g. Returns (b, 6, n) with the new x, s1, s2, z1, z2 in
-    rows 0–4 and row 5 uninitialised (the caller stores g there).
+    W: (b, m, n), Wr: (m, b, n) the same values row-major over the batch, Wt: (b, n, m) a
+    transposed view; S: (6, b, n) x, s1, s2, z1, z2, g. Returns (6, b, n) with the new x,
+    s1, s2, z1, z2 in rows 0–4 and row 5 uninitialised (the caller stores g there).
     """
-    b, _, n = S.shape
-    x, g = S[:, 0], S[:, 5]
-    s, z = S[:, 1:3], S[:, 3:5]  # (b, 2, n) slacks and their duals
-    q = np.empty((b, 2, n))
-    np.subtract(x - s[:, 0], lo, out=q[:, 0])  # rp1 = x − s1 − lo
-    np.subtract(hi, x + s[:, 1], out=q[:, 1])  # −rp2 = −(x + s2 − hi)
-    rd = g - z[:, 0] + z[:, 1]
+    _, b, n = S.shape
+    x, g = S[0], S[5]
+    s, z = S[1:3], S[3:5]  # (2, b, n) slacks and their duals
+    q = np.empty((2, b, n))
+    np.subtract(x - s[0], lo, out=q[0])  # rp1 = x − s1 − lo
+    np.subtract(hi, x + s[1], out=q[1])  # −rp2 = −(x + s2 − hi)
+    rd = g - z[0] + z[1]
     sz = s * z
-    mu = sz.sum((1, 2)) / (2 * n)
+    mu = sz.sum(0).sum(-1) / (2 * n)
     zs = z / s
-    dinv = 1.0 / (zs[:, 0] + zs[:, 1])  # (b, n)
-    M = (W * dinv[:, None, :]) @ Wt  # (b, m, m); + I inside the factorisation
+    dinv = 1.0 / (zs[0] + zs[1])  # (b, n)
+    M = (Wr * dinv).transpose(1, 0, 2) @ Wt  # (b, m, m) W D⁻¹ Wᵀ
     M += np.eye(M.shape[-1])
     A = cholesky_inverse_factor(M) @ W  # (b, m, n) L⁻¹W, so Wᵀ M⁻¹ W = AᵀA
     At = A.transpose(0, 2, 1)
@@ -118,29 +126,42 @@ def mehrotra_step(W, Wt, S, lo, hi, step_to_boundary, refine, refine_predictor):
             return dx
         return dx + once(r - _mv(Wt, _mv(W, dx)) - dx / dinv)
 
-    def direction(rc, ref):  # rc: (b, 2, n) complementarity targets; returns (b, 5, n)
+    def direction(rc, ref):  # rc: (2, b, n) complementarity targets; returns (5, b, n)
         t = (rc - z * q) / s
-        D = np.empty((b, 5, n))
-        D[:, 0] = solve(-rd + t[:, 0] - t[:, 1], ref)
-        np.multiply(_SIGN, D[:, 0, None], out=D[:, 1:3])
-        D[:, 1:3] += q
-        np.divide(rc - z * D[:, 1:3], s, out=D[:, 3:5])
+        D = np.empty((5, b, n))
+        D[0] = solve(-rd + t[0] - t[1], ref)
+        np.multiply(_SIGN, D[0], out=D[1:3])
+        D[1:3] += q
+        np.divide(rc - z * D[1:3], s, out=D[3:5])
         return D
 
     def max_step(D):  # largest a with S[1:5] + a·D[1:5] ≥ 0, as 1 / max(−dv / v, 0)
-        return 1.0 / np.maximum(-(D[:, 1:5] / S[:, 1:5]).min((1, 2)), 0.0)
+        return 1.0 / np.maximum(-(D[1:5] / S[1:5]).min(0).min(-1), 0.0)
 
     # Predictor (affine scaling), then corrector with centring σμ and the Mehrotra term.
     D = direction(-sz, refine_predictor)
-    a = np.minimum(max_step(D), 1.0)[:, None, None]
-    mu_aff = ((s + a * D[:, 1:3]) * (z + a * D[:, 3:5])).sum((1, 2)) / (2 * n)
+    a = np.minimum(max_step(D), 1.0)[:, None]
+    mu_aff = ((s + a * D[1:3]) * (z + a * D[3:5])).sum(0).sum(-1) / (2 * n)
     sigma = np.clip(mu_aff / mu, 0.0, 1.0) ** 3
-    rc = (sigma * mu)[:, None, None] - sz - D[:, 1:3] * D[:, 3:5]
+    rc = (sigma * mu)[:, None] - sz - D[1:3] * D[3:5]
     D = direction(rc, refine)
-    a = np.minimum(step_to_boundary * max_step(D), 1.0)[:, None, None]
-    out = np.empty((b, 6, n))
-    np.add(S[:, :5], a * D, out=out[:, :5])
+    a = np.minimum(step_to_boundary * max_step(D), 1.0)[:, None]
+    out = np.empty((6, b, n))
+    np.add(S[:5], a * D, out=out[:5])
     return out
+
+
+def _finish(new, W, lo, hi):
+    """Certificate of a step (stores g = WᵀWx in ``new[5]``) and whether it is accepted.
+
+    A step that went non-finite or non-positive (round-off far below what float64 can
+    certify) is rejected: the problem then stops at its best iterate.
+    """
+    xc = np.minimum(np.maximum(new[0], lo), hi)
+    vn, bn, new[5] = certificate(W, W.transpose(0, 2, 1), xc, lo, hi)
+    ok = np.isfinite(vn) & np.isfinite(bn) & (new[1:5] > 0).all(0).all(-1)
+    ok &= np.isfinite(new).all(0).all(-1)
+    return vn, bn, ok
 
 
 def ipm_loop(W, lo, hi, active, *, tol_rel, tol_abs, max_iter, step_to_boundary, refine,
@@ -156,59 +177,55 @@ def ipm_loop(W, lo, hi, active, *, tol_rel, tol_abs, max_iter, step_to_boundary,
     """
     B, _, n = W.shape
     Wt = W.transpose(0, 2, 1)
+    Wr = np.ascontiguousarray(W.transpose(1, 0, 2))  # (m, B, n)
     with np.errstate(all="ignore"):
         width = hi - lo
-        S = np.empty((B, 6, n))
-        S[:, 0] = lo + 0.5 * width
-        S[:, 1] = 0.5 * width
-        S[:, 2] = 0.5 * width
-        g = _mv(Wt, _mv(W, S[:, 0]))
+        S = np.empty((6, B, n))
+        S[0] = lo + 0.5 * width
+        S[1] = 0.5 * width
+        S[2] = 0.5 * width
+        g = _mv(Wt, _mv(W, S[0]))
         scale = np.maximum(np.abs(g).max(-1, keepdims=True), 1.0)
-        S[:, 3] = np.maximum(g, 0.0) + scale
-        S[:, 4] = np.maximum(-g, 0.0) + scale
-        S[:, 5] = g
-        value, bound, _ = certificate(W, Wt, S[:, 0], lo, hi)
+        S[3] = np.maximum(g, 0.0) + scale
+        S[4] = np.maximum(-g, 0.0) + scale
+        S[5] = g
+        value, bound, _ = certificate(W, Wt, S[0], lo, hi)
         best = S.copy()
         iters = np.zeros(B, dtype=np.int64)
 
         # The active problems, compacted: their data, current and best iterates, counts.
         idx = np.flatnonzero(active)
-        act = [W[idx], lo[idx], hi[idx], S[idx], value[idx], bound[idx]]
-        act.append(act[3].copy())  # best iterate
-        act.append(np.zeros(idx.size, dtype=np.int64))  # iterations
-        Wa, loa, hia, Sa, bva, bba, Ba, ita = act
+        Wa, Wra, loa, hia = W[idx], Wr[:, idx], lo[idx], hi[idx]
+        Sa, bva, bba, ita = S[:, idx], value[idx], bound[idx], np.zeros(idx.size, np.int64)
+        Ba = Sa.copy()  # best iterate
 
         def retire(out):  # write back the best iterates of `out`, drop them from the set
-            nonlocal idx
+            nonlocal idx, Wa, Wra, loa, hia, Sa, bva, bba, ita, Ba
             j = idx[out]
-            best[j], value[j], bound[j], iters[j] = Ba[out], bva[out], bba[out], ita[out]
-            keep = ~out
-            idx = idx[keep]
-            return [v[keep] for v in (Wa, loa, hia, Sa, bva, bba, Ba, ita)]
+            best[:, j], value[j], bound[j], iters[j] = Ba[:, out], bva[out], bba[out], ita[out]
+            k = ~out
+            idx, Wa, Wra, loa, hia = idx[k], Wa[k], Wra[:, k], loa[k], hia[k]
+            Sa, bva, bba, ita, Ba = Sa[:, k], bva[k], bba[k], ita[k], Ba[:, k]
 
         for _ in range(max_iter):
             conv = (bva - bba) <= tol_abs + tol_rel * bva
             if conv.any():
-                Wa, loa, hia, Sa, bva, bba, Ba, ita = retire(conv)
+                retire(conv)
             if idx.size == 0:
                 break
             Wta = Wa.transpose(0, 2, 1)
-            new = mehrotra_step(Wa, Wta, Sa, loa, hia, step_to_boundary, refine,
+            new = mehrotra_step(Wa, Wra, Wta, Sa, loa, hia, step_to_boundary, refine,
                                 refine_predictor)
-            xc = np.minimum(np.maximum(new[:, 0], loa), hia)
-            vn, bn, new[:, 5] = certificate(Wa, Wta, xc, loa, hia)
-            # Reject non-finite / non-positive steps: the problem stops at its best iterate.
-            ok = np.isfinite(vn) & np.isfinite(bn) & (new[:, 1:5] > 0).all((1, 2))
-            ok &= np.isfinite(new).all((1, 2))
+            vn, bn, ok = _finish(new, Wa, loa, hia)
             if not ok.all():
-                Wa, loa, hia, Sa, bva, bba, Ba, ita = retire(~ok)
-                new, vn, bn = new[ok], vn[ok], bn[ok]
+                retire(~ok)
+                new, vn, bn = new[:, ok], vn[ok], bn[ok]
                 if idx.size == 0:
                     break
             Sa = new
             ita += 1
             better = (vn - bn) <= (bva - bba)
-            Ba = np.where(better[:, None, None], new, Ba)
+            Ba = np.where(better[:, None], new, Ba)
             bva = np.where(better, vn, bva)
             bba = np.where(better, bn, bba)
         if idx.size:
