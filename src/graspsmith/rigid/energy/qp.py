@@ -23,6 +23,9 @@ per-problem bound on the suboptimality of the returned γ. A problem is converge
 The constraints do not depend on W, so by the envelope (Danskin) theorem
 ``dE*/dW = 2 (Wγ*) γ*ᵀ``: evaluate ``‖W γ*‖²`` with γ* detached to get the exact gradient
 (:func:`box_lsq_value` does this).
+
+On CPU the iteration loop runs in NumPy (:mod:`graspsmith.rigid.energy.qp_numpy`, the same
+algorithm with fewer, cheaper operations; see ``backend`` in :func:`solve_box_lsq`).
 """
 
 from __future__ import annotations

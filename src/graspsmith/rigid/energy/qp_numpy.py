@@ -1,22 +1,27 @@
 """NumPy kernel of the interior-point loop of :func:`graspsmith.rigid.energy.qp.solve_box_lsq`.
 
-Used for CPU tensors. At the sizes of the force-closure QP (W: (B, 6, 48), B ≈ 32–1024) the
-loop's arithmetic is negligible and its cost is per-operation overhead, which is several
-times lower for NumPy on small arrays than for torch. The algorithm is the one of
-``qp._mehrotra_step`` / ``qp._ipm_loop_torch``, operation for operation, with three
-overhead-only changes:
+Used for CPU tensors (``backend="auto"`` up to ``qp.NUMPY_MAX_BATCH`` problems). At the
+sizes of the force-closure QP (W: (B, 6, 48)) the loop's arithmetic is negligible and its
+cost is per-operation overhead, which is several times lower for NumPy on small arrays than
+for torch. The algorithm is the one of ``qp._mehrotra_step`` / ``qp._ipm_loop_torch``
+(same start, steps, certificate, acceptance and best-iterate rules), with overhead-only
+changes:
 
-* the four (slack, dual) pairs are stacked, so the step-to-boundary ratio, the
-  complementarity products and the direction updates are one array operation each;
-* the m×m system ``M = I + W D⁻¹ Wᵀ`` is factorised once per iteration into ``A = L⁻¹W``
-  (M = LLᵀ, by vectorised elimination, :func:`cholesky_inverse_factor`), so that each of the
-  three Woodbury solves of an iteration is two small matrix products (``AᵀA = WᵀM⁻¹W``) and
-  no LAPACK call (whose threading interferes with torch's) is made inside the loop;
-* the active problems are gathered only when the active set changes (a problem converged
-  or its step was rejected), not at every iteration.
+* the state is one (6, b, n) array, so the two (slack, dual) pairs, the step-to-boundary
+  ratios and the direction updates are one array operation each;
+* ``M = I + W D⁻¹ Wᵀ`` (m×m) is factorised once per iteration into ``A = L⁻¹W`` (M = LLᵀ,
+  :func:`cholesky_inverse_factor`, vectorised over the batch), so that each of the three
+  Woodbury solves of an iteration is two small matrix products and no LAPACK call (per
+  problem, and threaded) sits inside the loop;
+* the active problems are gathered only when the active set changes.
 
-The result agrees with the torch loop to float64 round-off (the iterates differ by a few
-ulps per iteration, so the certified optimum agrees to ~1e-13 relative).
+One numerical difference: where M is not numerically positive definite (condition ≳ 1e16,
+nearly singular problems late in the iteration), the torch loop goes on with LAPACK's failed
+factor, while here the non-positive pivots' directions are dropped (a modified Cholesky).
+Either way the step is only accepted if it stays interior and finite, and the certificate
+is evaluated independently. Elsewhere the two loops agree to float64 round-off (the
+iterates differ by a few ulps, the certified optima by ~1e-13 relative); ``solve_box_lsq``
+re-solves in torch any problem this loop does not converge.
 """
 
 from __future__ import annotations
