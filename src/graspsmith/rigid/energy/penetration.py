@@ -58,18 +58,21 @@ def self_penetration_energy(
     Returns:
         (B,) summed overlap ``sum relu(r_i + r_j - |c_i - c_j|)`` [m].
 
-    Overlapping pairs are found without autograd; only those are differentiated.
+    All sphere distances come from one ``cdist`` without autograd, masked to ``pairs``;
+    only the overlapping pairs are differentiated.
     """
-    B = sphere_centers.shape[0]
+    B, S = sphere_centers.shape[:2]
     if pairs.numel() == 0:
         return sphere_centers.new_zeros(B)
     i, j = pairs[:, 0], pairs[:, 1]
-    reach = sphere_radii[i] + sphere_radii[j]
     with torch.no_grad():
-        dist = (sphere_centers[:, i] - sphere_centers[:, j]).norm(dim=-1)  # (B, P)
-        b, k = torch.nonzero(reach.unsqueeze(0) - dist > 0, as_tuple=True)
-    gap = (sphere_centers[b, i[k]] - sphere_centers[b, j[k]]).norm(dim=-1)
-    return sphere_centers.new_zeros(B).index_add(0, b, reach[k] - gap)
+        allowed = torch.zeros(S, S, dtype=torch.bool, device=pairs.device)
+        allowed[i, j] = True
+        reach = sphere_radii[:, None] + sphere_radii[None, :]
+        dist = torch.cdist(sphere_centers, sphere_centers)  # (B, S, S)
+        b, si, sj = torch.nonzero((dist < reach) & allowed, as_tuple=True)
+    gap = (sphere_centers[b, si] - sphere_centers[b, sj]).norm(dim=-1)
+    return sphere_centers.new_zeros(B).index_add(0, b, sphere_radii[si] + sphere_radii[sj] - gap)
 
 
 __all__ = ["hand_in_object_energy", "object_in_hand_energy", "self_penetration_energy"]
