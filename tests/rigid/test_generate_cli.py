@@ -77,3 +77,15 @@ def test_bad_input_fails_with_one_clear_line_and_leaves_nothing(tmp_path, capsys
     assert code == 2
     assert len(err.splitlines()) == 1 and needle in err
     assert not (tmp_path / "bad" / "grasps.h5").exists()
+
+
+def test_parallel_workers_give_the_same_grasps(tmp_path, capsys):
+    common = ["rigid", "generate", "--hand", "allegro", "--object", "primitive:sphere", "--steps", "20",
+              "--num-grasps", "6", "--batch-size", "3", "--no-progress", "--threads", "2"]
+    assert main([*common, "--out", str(tmp_path / "serial")]) == 0
+    assert main([*common, "--workers", "2", "--out", str(tmp_path / "parallel")]) == 0
+    capsys.readouterr()
+    with h5py.File(tmp_path / "serial" / "grasps.h5") as a, h5py.File(tmp_path / "parallel" / "grasps.h5") as b:
+        assert a["translation"].shape == (6, 3)
+        for key in ("translation", "quaternion_wxyz", "joint_values", "contact_indices", "grasp_ids"):
+            np.testing.assert_allclose(b[key][()], a[key][()], rtol=1e-5, atol=1e-6, err_msg=key)

@@ -31,6 +31,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--energy", default="graspqp", help="force-closure energy: graspqp (ours) | dexgraspnet | tdg (ablations)")
     g.add_argument("--dtype", default="float32", choices=["float32", "float64"])
     g.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
+    g.add_argument("--workers", type=int, default=1,
+                   help="batches optimised in parallel processes (threads are split between them; "
+                        "results do not depend on it)")
     g.add_argument("--out", required=True, help="output run directory")
     g.add_argument("--no-progress", action="store_true", help="no progress bar")
     g.set_defaults(func=_generate)
@@ -87,7 +90,7 @@ def _generate(args: argparse.Namespace) -> int:
                             acc=f"{st.acceptance:.2f}", resets=st.resets, refresh=False)
 
     try:
-        result = synthesize(cfg, out=args.out, progress=progress)
+        result = synthesize(cfg, out=args.out, progress=progress, workers=args.workers)
     finally:
         bar.close()
     gs = result.grasps

@@ -29,6 +29,7 @@ from graspsmith.data.grasp_format import (
     read_grasp_set,
     write_grasp_set,
 )
+from graspsmith.errors import ConfigError
 from graspsmith.geometry.rotations import matrix_to_quat
 from graspsmith.rigid.energy.total import GraspEnergy
 from graspsmith.rigid.optimize.init import GraspInitializer
@@ -170,7 +171,8 @@ def _np(t: torch.Tensor) -> np.ndarray:
 
 
 def synthesize(
-    cfg: SynthesisCfg, out: str | Path | None = None, progress: ProgressFn | None = None
+    cfg: SynthesisCfg, out: str | Path | None = None, progress: ProgressFn | None = None,
+    workers: int = 1,
 ) -> SynthesisResult:
     """Generate ``cfg.num_grasps`` grasps; with ``out``, store them resumably.
 
@@ -178,10 +180,16 @@ def synthesize(
         cfg: the run configuration.
         out: run directory (created; an existing run of the same configuration resumes,
             a different one raises :class:`~graspsmith.errors.ResumeConflictError`).
-        progress: called as ``progress(batch_index, StepStats)`` after every step.
+        progress: called as ``progress(batch_index, StepStats)`` after every step (with
+            ``workers > 1``: every ``PROGRESS_EVERY`` steps, with the stats of that step).
+        workers: batches optimised in parallel processes (each with
+            ``max(1, torch threads // workers)`` threads). Results do not depend on it:
+            batch k always uses seed ``cfg.seed + k``.
     Returns:
         A :class:`SynthesisResult` with exactly ``cfg.num_grasps`` grasps.
     """
+    if workers < 1:
+        raise ConfigError(f"workers must be >= 1, got {workers}")
     t0 = time.perf_counter()
     syn = GraspSynthesizer(cfg)
     run_dir: Path | None = None
@@ -194,31 +202,105 @@ def synthesize(
         if not hand_path.exists():
             syn.hand.write_mujoco_xml(hand_path)
         hand_file = HAND_MODEL_FILE
-    sets: list[GraspSet] = []
-    computed = reused = 0
+    done: dict[int, GraspSet] = {}
+    todo: list[_BatchJob] = []
     for k, bsize in enumerate(syn.batch_sizes()):
         shard = ckpt = None
         if run_dir is not None:
             shard = run_dir / "shards" / f"batch_{k:04d}.h5"
             ckpt = run_dir / "checkpoints" / f"batch_{k:04d}.pt"
             if shard.exists():
-                sets.append(read_grasp_set(shard))
-                reused += 1
+                done[k] = read_grasp_set(shard)
                 continue
-        gs = syn.run_batch(k, bsize, checkpoint=ckpt, progress=progress, hand_model_file=hand_file)
-        computed += 1
-        if shard is not None:
-            write_grasp_set(shard, gs, syn.meta())
-        if ckpt is not None:  # set together with shard
-            with contextlib.suppress(FileNotFoundError):
-                ckpt.unlink()
-        sets.append(gs)
+        todo.append(_BatchJob(k, bsize, shard, ckpt, hand_file))
+    reused = len(done)
+    if workers > 1 and len(todo) > 1:
+        done.update(_run_parallel(cfg, todo, min(workers, len(todo)), progress))
+    else:
+        for job in todo:
+            done[job.k] = _run_job(syn, job, progress)
+    sets = [done[k] for k in sorted(done)]
     merged = concat_grasp_sets(sets, seed=cfg.seed) if len(sets) > 1 else sets[0]
     if merged.n_grasps > cfg.num_grasps:
         merged = _first(merged, cfg.num_grasps)
     if run_dir is not None:
         write_grasp_set(run_dir / "grasps.h5", merged, syn.meta())
-    return SynthesisResult(merged, run_dir, computed, reused, time.perf_counter() - t0)
+    return SynthesisResult(merged, run_dir, len(todo), reused, time.perf_counter() - t0)
+
+
+#: With ``workers > 1``, workers report progress every this many steps.
+PROGRESS_EVERY = 10
+
+
+@dataclass(frozen=True)
+class _BatchJob:
+    k: int
+    batch_size: int
+    shard: Path | None
+    checkpoint: Path | None
+    hand_file: str | None
+
+
+def _run_job(syn: GraspSynthesizer, job: _BatchJob, progress: ProgressFn | None) -> GraspSet:
+    """Optimise one batch, write its shard, drop its checkpoint."""
+    gs = syn.run_batch(job.k, job.batch_size, checkpoint=job.checkpoint, progress=progress,
+                       hand_model_file=job.hand_file)
+    if job.shard is not None:
+        write_grasp_set(job.shard, gs, syn.meta())
+    if job.checkpoint is not None:
+        with contextlib.suppress(FileNotFoundError):
+            job.checkpoint.unlink()
+    return gs
+
+
+_WORKER: dict = {}
+
+
+def _worker_init(cfg: SynthesisCfg, threads: int, queue) -> None:
+    torch.set_num_threads(threads)
+    _WORKER["syn"] = GraspSynthesizer(cfg)
+    _WORKER["queue"] = queue
+
+
+def _worker_run(job: _BatchJob) -> GraspSet:
+    queue = _WORKER["queue"]
+
+    def report(k: int, st: StepStats) -> None:
+        if st.step % PROGRESS_EVERY == 0 or st.step == _WORKER["syn"].cfg.mala.n_steps:
+            queue.put((k, st))
+
+    return _run_job(_WORKER["syn"], job, report)
+
+
+def _run_parallel(
+    cfg: SynthesisCfg, jobs: list[_BatchJob], workers: int, progress: ProgressFn | None
+) -> dict[int, GraspSet]:
+    """Run batch jobs in ``workers`` spawned processes; forward their progress."""
+    import multiprocessing as mp
+    import queue as queue_mod
+
+    ctx = mp.get_context("spawn")
+    threads = max(1, torch.get_num_threads() // workers)
+    manager = ctx.Manager()
+    q = manager.Queue()
+    out: dict[int, GraspSet] = {}
+    last_step: dict[int, int] = {}
+    with ctx.Pool(workers, initializer=_worker_init, initargs=(cfg, threads, q)) as pool:
+        pending = {job.k: pool.apply_async(_worker_run, (job,)) for job in jobs}
+        while pending:
+            try:
+                k, st = q.get(timeout=0.2)
+                if progress is not None:
+                    # Replay the skipped steps so a per-step progress bar stays exact.
+                    for _ in range(st.step - last_step.get(k, 0)):
+                        progress(k, st)
+                last_step[k] = st.step
+            except queue_mod.Empty:
+                pass
+            for k in [k for k, r in pending.items() if r.ready()]:
+                out[k] = pending.pop(k).get()  # re-raises a worker's error here
+    manager.shutdown()
+    return out
 
 
 __all__ = ["GraspSynthesizer", "SynthesisResult", "synthesize"]
