@@ -83,11 +83,14 @@ def _generate(args: argparse.Namespace) -> int:
     total = cfg.n_batches * cfg.mala.n_steps
     bar = tqdm(total=total, desc="MALA*", unit="step", disable=args.no_progress, file=sys.stderr)
 
+    resets: dict[int, int] = {}
+
     def progress(k, st):
         bar.update(1)
+        resets[k] = resets.get(k, 0) + st.resets
         if st.step % 10 == 0 or st.step == cfg.mala.n_steps:
             bar.set_postfix(batch=k, E=f"{st.energy_mean:.3g}", Emin=f"{st.energy_min:.3g}",
-                            acc=f"{st.acceptance:.2f}", resets=st.resets, refresh=False)
+                            acc=f"{st.acceptance:.2f}", resets=sum(resets.values()), refresh=False)
 
     try:
         result = synthesize(cfg, out=args.out, progress=progress, workers=args.workers)

@@ -264,10 +264,13 @@ def _worker_init(cfg: SynthesisCfg, threads: int, queue) -> None:
 
 def _worker_run(job: _BatchJob) -> GraspSet:
     queue = _WORKER["queue"]
+    pending_resets = [0]
 
     def report(k: int, st: StepStats) -> None:
+        pending_resets[0] += st.resets
         if st.step % PROGRESS_EVERY == 0 or st.step == _WORKER["syn"].cfg.mala.n_steps:
-            queue.put((k, st))
+            queue.put((k, dataclasses.replace(st, resets=pending_resets[0])))
+            pending_resets[0] = 0
 
     return _run_job(_WORKER["syn"], job, report)
 
@@ -291,9 +294,10 @@ def _run_parallel(
             try:
                 k, st = q.get(timeout=0.2)
                 if progress is not None:
-                    # Replay the skipped steps so a per-step progress bar stays exact.
-                    for _ in range(st.step - last_step.get(k, 0)):
-                        progress(k, st)
+                    # Replay the skipped steps so a per-step progress bar stays exact; the
+                    # resets of the whole interval are reported once.
+                    for i in range(st.step - last_step.get(k, 0)):
+                        progress(k, st if i == 0 else dataclasses.replace(st, resets=0))
                 last_step[k] = st.step
             except queue_mod.Empty:
                 pass
