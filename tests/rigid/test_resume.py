@@ -1,0 +1,47 @@
+"""A killed `synthesize` run resumes from its checkpoint and finished shards, bit for bit."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from graspsmith.data.grasp_format import read_grasp_set
+from graspsmith.rigid.optimize.mala_cfg import MalaCfg
+from graspsmith.rigid.synthesize import synthesize
+from graspsmith.rigid.synthesize_cfg import SynthesisCfg
+
+CFG = SynthesisCfg(
+    hand="allegro", object="primitive:sphere", num_grasps=6, batch_size=3, seed=5,
+    checkpoint_every=10, mala=replace(MalaCfg(), n_steps=30, reset_period=7, no_reset_window=5),
+)
+
+
+class Killed(Exception):
+    pass
+
+
+def test_killed_run_resumes_to_the_same_grasps(tmp_path):
+    ref = synthesize(CFG, out=tmp_path / "ref").grasps
+
+    def kill_in_second_batch(k, st):
+        if k == 1 and st.step == 25:  # after the checkpoint at step 20 of batch 1
+            raise Killed
+
+    out = tmp_path / "run"
+    with pytest.raises(Killed):
+        synthesize(CFG, out=out, progress=kill_in_second_batch)
+    assert (out / "shards" / "batch_0000.h5").exists()  # batch 0 finished and kept
+    assert (out / "checkpoints" / "batch_0001.pt").exists()  # batch 1 in progress
+    assert not (out / "grasps.h5").exists()  # no half result
+    steps_seen = []
+    res = synthesize(CFG, out=out, progress=lambda k, st: steps_seen.append((k, st.step)))
+    assert res.batches_reused == 1 and res.batches_computed == 1
+    assert steps_seen[0] == (1, 21) and steps_seen[-1] == (1, 30)  # continued, not restarted
+    got = read_grasp_set(out / "grasps.h5")
+    assert got.n_grasps == 6
+    np.testing.assert_array_equal(got.grasp_ids, np.arange(6))
+    for key in ("translation", "quaternion_wxyz", "joint_values", "contact_indices"):
+        np.testing.assert_allclose(getattr(got, key), getattr(ref, key), rtol=0, atol=1e-6, err_msg=key)
+    assert not (out / "checkpoints" / "batch_0001.pt").exists()  # cleaned up after the shard
