@@ -19,23 +19,17 @@ import time
 import numpy as np
 
 from graspsmith.cloth.assets import make_cloth
+from graspsmith.cloth.evaluate import coverage
 from graspsmith.cloth.simulate import CrumpleParams, get_engine
-from graspsmith.geometry.raycast import RayCaster
 
 PINS = {"towel": ("C1", "C2"), "towel_large": ("C1", "C2"), "tshirt": ("C5", "C6")}
 
 
-def projected_area(v: np.ndarray, faces: np.ndarray, axis: int, res: float = 0.005) -> float:
-    """Shadow area along world ``axis`` [m^2] by a ray grid."""
-    ax = [i for i in range(3) if i != axis]
-    lo, hi = v[:, ax].min(0) - 0.01, v[:, ax].max(0) + 0.01
-    X, Y = np.meshgrid(np.arange(lo[0], hi[0], res), np.arange(lo[1], hi[1], res))
-    o = np.zeros((X.size, 3))
-    o[:, ax[0]], o[:, ax[1]], o[:, axis] = X.ravel(), Y.ravel(), v[:, axis].max() + 1.0
-    d = np.zeros_like(o)
-    d[:, axis] = -1.0
-    face, _ = RayCaster(v, faces).first_hit(o, d)
-    return float((face >= 0).sum() * res * res)
+def projected_area(v: np.ndarray, faces: np.ndarray, axis: int) -> float:
+    """Area [m^2] of the mesh's shadow along world ``axis`` (the evaluator's exact rasteriser)."""
+    normal = np.zeros(3)
+    normal[axis] = 1.0
+    return coverage.projected_area(v, faces, normal)
 
 
 def bench_engine(engine_name: str, cloth: str, num: int, resolution: int) -> list[dict]:

@@ -8,25 +8,19 @@ import numpy as np
 import pytest
 
 from graspsmith.cloth.assets import make_cloth
+from graspsmith.cloth.evaluate import coverage
 from graspsmith.cloth.simulate import ClothEngine, ClothPhysics, CrumpleParams, get_engine
 from graspsmith.cloth.simulate.batch import SimBatchConfig, run_batch, sample_seed
 from graspsmith.cloth.simulate.engine import plan_stretch, rest_geodesic
 from graspsmith.cloth.types import ClothState
 from graspsmith.errors import ConfigError, ResumeConflictError, ShapeError
-from graspsmith.geometry.raycast import RayCaster
 
 
-def projected_area(v: np.ndarray, faces: np.ndarray, axis: int, res: float = 0.005) -> float:
-    """Area [m^2] of the mesh's shadow along world ``axis`` (ray grid, ``res`` spacing)."""
-    ax = [i for i in range(3) if i != axis]
-    lo, hi = v[:, ax].min(0) - 0.01, v[:, ax].max(0) + 0.01
-    X, Y = np.meshgrid(np.arange(lo[0], hi[0], res), np.arange(lo[1], hi[1], res))
-    o = np.zeros((X.size, 3))
-    o[:, ax[0]], o[:, ax[1]], o[:, axis] = X.ravel(), Y.ravel(), v[:, axis].max() + 1.0
-    d = np.zeros_like(o)
-    d[:, axis] = -1.0
-    face, _ = RayCaster(v, faces).first_hit(o, d)
-    return float((face >= 0).sum() * res * res)
+def projected_area(v: np.ndarray, faces: np.ndarray, axis: int) -> float:
+    """Area [m^2] of the mesh's shadow along world ``axis`` (the evaluator's exact rasteriser)."""
+    normal = np.zeros(3)
+    normal[axis] = 1.0
+    return coverage.projected_area(v, faces, normal)
 
 
 @pytest.fixture(scope="module")
