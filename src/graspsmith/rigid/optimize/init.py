@@ -14,21 +14,9 @@ import torch
 import trimesh
 
 from graspsmith.geometry.rotations import axis_angle_to_matrix, matrix_to_rot6d
+from graspsmith.geometry.sampling import farthest_point_sampling
 from graspsmith.rigid.optimize.init_cfg import InitCfg
 from graspsmith.rigid.pose import HandPose
-
-
-def _fps(points: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
-    """Indices of ``k`` farthest-point samples of ``points`` (N, 3), random start."""
-    n = len(points)
-    k = min(k, n)
-    chosen = np.empty(k, dtype=np.int64)
-    chosen[0] = rng.integers(n)
-    d = np.linalg.norm(points - points[chosen[0]], axis=1)
-    for i in range(1, k):
-        chosen[i] = int(np.argmax(d))
-        d = np.minimum(d, np.linalg.norm(points - points[chosen[i]], axis=1))
-    return chosen
 
 
 class GraspInitializer:
@@ -50,7 +38,7 @@ class GraspInitializer:
         self.kw = kw
         hull = trimesh.Trimesh(
             np.asarray(obj.hull_vertices.detach().cpu(), dtype=np.float64),
-            np.asarray(obj.hull_faces.detach().cpu() if torch.is_tensor(obj.hull_faces) else obj.hull_faces),
+            obj.hull_faces.detach().cpu().numpy(),
             process=True,
         )
         hull.fix_normals()
@@ -77,12 +65,11 @@ class GraspInitializer:
         """
         cfg, kw = self.cfg, self.kw
         seed = int(torch.randint(0, 2**31 - 1, (1,), generator=generator))
-        rng = np.random.default_rng(seed)
         m = max(n * cfg.surface_oversample, 64)
         pts, face = trimesh.sample.sample_surface(self.hull, m, seed=seed)
         nrm = self.hull.face_normals[face]
         pts = pts + cfg.hull_inflation * nrm
-        sel = _fps(pts, n, rng)
+        sel = farthest_point_sampling(pts, n, seed=seed)
         if len(sel) < n:
             sel = np.resize(sel, n)
         p = torch.as_tensor(pts[sel], **kw)
