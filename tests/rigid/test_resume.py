@@ -45,3 +45,22 @@ def test_killed_run_resumes_to_the_same_grasps(tmp_path):
     for key in ("translation", "quaternion_wxyz", "joint_values", "contact_indices"):
         np.testing.assert_allclose(getattr(got, key), getattr(ref, key), rtol=0, atol=1e-6, err_msg=key)
     assert not (out / "checkpoints" / "batch_0001.pt").exists()  # cleaned up after the shard
+
+
+def test_parallel_progress_counts_every_step_once_also_after_resume(tmp_path):
+    def kill_in_second_batch(k, st):
+        if k == 1 and st.step == 25:
+            raise Killed
+
+    out = tmp_path / "run"
+    with pytest.raises(Killed):
+        synthesize(CFG, out=out, progress=kill_in_second_batch)
+    calls = []
+    res = synthesize(CFG, out=out, progress=lambda k, st: calls.append((k, st.step)), workers=2)
+    assert res.batches_computed == 1  # only batch 1 was left; it ran in-process
+    assert [s for _, s in calls] == list(range(21, 31))
+
+    out2 = tmp_path / "fresh"
+    calls2 = []
+    synthesize(CFG, out=out2, progress=lambda k, st: calls2.append(k), workers=2)
+    assert sorted(calls2) == [0] * 30 + [1] * 30

@@ -264,13 +264,14 @@ def _worker_init(cfg: SynthesisCfg, threads: int, queue) -> None:
 
 def _worker_run(job: _BatchJob) -> GraspSet:
     queue = _WORKER["queue"]
-    pending_resets = [0]
+    since = {"steps": 0, "resets": 0}  # since the last report
 
     def report(k: int, st: StepStats) -> None:
-        pending_resets[0] += st.resets
+        since["steps"] += 1
+        since["resets"] += st.resets
         if st.step % PROGRESS_EVERY == 0 or st.step == _WORKER["syn"].cfg.mala.n_steps:
-            queue.put((k, dataclasses.replace(st, resets=pending_resets[0])))
-            pending_resets[0] = 0
+            queue.put((k, dataclasses.replace(st, resets=since["resets"]), since["steps"]))
+            since["steps"] = since["resets"] = 0
 
     return _run_job(_WORKER["syn"], job, report)
 
@@ -284,26 +285,23 @@ def _run_parallel(
 
     ctx = mp.get_context("spawn")
     threads = max(1, torch.get_num_threads() // workers)
-    manager = ctx.Manager()
-    q = manager.Queue()
     out: dict[int, GraspSet] = {}
-    last_step: dict[int, int] = {}
-    with ctx.Pool(workers, initializer=_worker_init, initargs=(cfg, threads, q)) as pool:
-        pending = {job.k: pool.apply_async(_worker_run, (job,)) for job in jobs}
-        while pending:
-            try:
-                k, st = q.get(timeout=0.2)
-                if progress is not None:
-                    # Replay the skipped steps so a per-step progress bar stays exact; the
-                    # resets of the whole interval are reported once.
-                    for i in range(st.step - last_step.get(k, 0)):
-                        progress(k, st if i == 0 else dataclasses.replace(st, resets=0))
-                last_step[k] = st.step
-            except queue_mod.Empty:
-                pass
-            for k in [k for k, r in pending.items() if r.ready()]:
-                out[k] = pending.pop(k).get()  # re-raises a worker's error here
-    manager.shutdown()
+    with ctx.Manager() as manager:
+        q = manager.Queue()
+        with ctx.Pool(workers, initializer=_worker_init, initargs=(cfg, threads, q)) as pool:
+            pending = {job.k: pool.apply_async(_worker_run, (job,)) for job in jobs}
+            while pending:
+                try:
+                    k, st, n_steps = q.get(timeout=0.2)
+                    if progress is not None:
+                        # Replay the unreported steps so a per-step progress bar stays
+                        # exact (also for a batch resumed mid-way); resets are reported once.
+                        for i in range(n_steps):
+                            progress(k, st if i == 0 else dataclasses.replace(st, resets=0))
+                except queue_mod.Empty:
+                    pass
+                for k in [k for k, r in pending.items() if r.ready()]:
+                    out[k] = pending.pop(k).get()  # re-raises a worker's error here
     return out
 
 
