@@ -31,14 +31,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    import logging
     import sys
 
     from graspsmith.cloth.evaluate.methods import make_method
     from graspsmith.cloth.evaluate.runner import EvalCfg, evaluate
     from graspsmith.cloth.evaluate.samples import iter_samples, list_sample_files
 
-    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     cfg = EvalCfg(engine=args.engine, lift_height=args.lift_height,
                   stretch_width=args.stretch_width, settle_time=args.settle_time,
                   coverage_resolution=args.resolution, seed=args.seed,

@@ -26,13 +26,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    import logging
     import sys
 
     from graspsmith.cloth.camera import DepthCamera
     from graspsmith.cloth.simulate.batch import SimBatchConfig, run_batch
 
-    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     cfg = SimBatchConfig(
         cloth_type=args.cloth, seed=args.seed, state=args.state, engine=args.engine,
         resolution=args.resolution, hang_height=args.hang_height,
