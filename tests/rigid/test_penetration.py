@@ -35,6 +35,25 @@ def test_object_in_hand_sparse_equals_dense_value_and_gradient():
     torch.testing.assert_close(c.grad, c2.grad)
 
 
+def test_object_in_hand_float32_far_from_origin_keeps_shallow_contacts():
+    """The preselection by expanded squares must not drop points just inside a sphere,
+    even in float32 with coordinates ~1 m (where the expansion loses digits)."""
+    g = torch.Generator().manual_seed(1)
+    offset = torch.tensor([0.8, -0.6, 0.5])
+    centers = offset + torch.rand(4, 30, 3, generator=g) * 0.1
+    radii = torch.rand(30, generator=g) * 0.01 + 0.005
+    # Points 0.1 mm inside and 0.1 mm outside the surface of randomly chosen spheres.
+    b = torch.randint(0, 4, (400,), generator=g)
+    s = torch.randint(0, 30, (400,), generator=g)
+    u = torch.nn.functional.normalize(torch.randn(400, 3, generator=g), dim=-1)
+    depth = torch.where(torch.arange(400) % 2 == 0, 1e-4, -1e-4)
+    pts = centers[b, s] + u * (radii[s] - depth)[:, None]
+    e = object_in_hand_energy(pts, centers, radii)
+    e_ref = dense_object_in_hand(pts.double(), centers.double(), radii.double())
+    assert (e_ref > 0).all()
+    torch.testing.assert_close(e.double(), e_ref, rtol=2e-3, atol=1e-6)
+
+
 def test_object_in_hand_analytic_single_sphere():
     pts = torch.tensor([[0.0, 0.0, 0.0], [0.03, 0.0, 0.0]], dtype=torch.float64)
     c = torch.tensor([[[0.01, 0.0, 0.0]]], dtype=torch.float64)

@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import torch
 
+#: Relative margin (of |p|^2 + |c|^2) on the expanded squared distance when preselecting
+#: object points that may lie in a sphere; far above float32 round-off of the expansion.
+CANDIDATE_MARGIN = 1e-5
+
 
 def object_in_hand_energy(
     object_points: torch.Tensor, sphere_centers: torch.Tensor, sphere_radii: torch.Tensor
@@ -13,9 +17,13 @@ def object_in_hand_energy(
     Each object point contributes its deepest penetration over all spheres,
     ``max_s (r_s - |x - c_s|)``, clamped at 0.
 
-    The full (B, P, S) distance table is computed without autograd; only the few
-    (grasp, point, sphere) triples that actually penetrate enter the differentiable part,
-    so the value and gradient equal those of the dense formula at a fraction of the cost.
+    The (B, P, S) table is never differentiated: without autograd, one matrix product of
+    ``[-2c, |c|^2 - r^2]`` with ``[p, 1]`` gives ``|p - c|^2 - r^2 - |p|^2`` for every
+    (grasp, sphere, point), and its minimum over spheres marks the object points that may
+    lie inside some sphere (with a small margin against round-off of the expanded square).
+    Only those rows are re-evaluated exactly, and only the (grasp, point, sphere) triples that
+    actually penetrate enter the differentiable part, so value and gradient equal those of
+    the dense formula at a fraction of its cost.
 
     Args:
         object_points: (P, 3) object surface samples, object frame [m].
@@ -24,12 +32,19 @@ def object_in_hand_energy(
     Returns:
         (B,) summed penetration depth [m].
     """
-    B = sphere_centers.shape[0]
+    B, S = sphere_centers.shape[:2]
     with torch.no_grad():
-        d = torch.cdist(object_points.unsqueeze(0).expand(B, -1, -1), sphere_centers)  # (B, P, S)
-        best, s_idx = (sphere_radii.view(1, 1, -1) - d).max(-1)  # (B, P)
-        b, p = torch.nonzero(best > 0, as_tuple=True)
-        s = s_idx[b, p]
+        c = sphere_centers.detach()
+        lhs = torch.cat([-2.0 * c, ((c * c).sum(-1) - sphere_radii**2).unsqueeze(-1)], -1)
+        rhs = torch.cat([object_points, torch.ones_like(object_points[:, :1])], -1)
+        # (B*S, 4) @ (4, P) -> (B, S, P); + |p|^2 gives |p - c|^2 - r^2.
+        excess = (lhs.reshape(B * S, 4) @ rhs.T).view(B, S, -1).amin(1) + (object_points**2).sum(-1)
+        scale = (object_points**2).sum(-1).max() + (c * c).sum(-1).max()
+        b, p = torch.nonzero(excess < CANDIDATE_MARGIN * scale, as_tuple=True)
+        d = (object_points[p].unsqueeze(1) - c[b]).norm(dim=-1)  # (n, S) exact
+        best, s_idx = (sphere_radii - d).max(-1)
+        hit = best > 0
+        b, p, s = b[hit], p[hit], s_idx[hit]
     depth = sphere_radii[s] - (object_points[p] - sphere_centers[b, s]).norm(dim=-1)
     return sphere_centers.new_zeros(B).index_add(0, b, depth)
 
