@@ -155,16 +155,16 @@ def test_bad_inputs_raise():
         solve_box_lsq(torch.zeros(2, 6, 48), max_iter=0)
 
 
-# --- NumPy (CPU) and torch interior-point loops -------------------------------------------
+# --- compiled (Numba, CPU) kernel and torch interior-point loop -------------------------------------------
 
 
 @pytest.mark.parametrize("B", [1, 7, 64])
-def test_numpy_and_torch_backends_agree(B):
+def test_numba_and_torch_backends_agree(B):
     torch.manual_seed(B)
     W = random_wrench_like(B)
     lo = 1.0 + 0.5 * torch.rand(B, W.shape[-1], dtype=torch.float64)
     for lower, upper in ((LO, HI), (lo, lo + 20.0)):
-        a = solve_box_lsq(W, lower, upper, backend="numpy")
+        a = solve_box_lsq(W, lower, upper, backend="numba")
         b = solve_box_lsq(W, lower, upper, backend="torch")
         assert bool(a.converged.all()) and bool(b.converged.all())
         # the same optimum to round-off (each side is certified to its gap)
@@ -175,11 +175,11 @@ def test_numpy_and_torch_backends_agree(B):
         assert float((a.iterations == b.iterations).double().mean()) >= 0.9
 
 
-def test_numpy_backend_certificate_against_scipy_at_any_iteration_cap():
+def test_numba_backend_certificate_against_scipy_at_any_iteration_cap():
     W = random_wrench_like(16, closure_share=0.0)
     e_star, _ = scipy_exact(W)
     for max_iter in (1, 2, 5):
-        res = solve_box_lsq(W, LO, HI, max_iter=max_iter, backend="numpy")
+        res = solve_box_lsq(W, LO, HI, max_iter=max_iter, backend="numba")
         ref = solve_box_lsq(W, LO, HI, max_iter=max_iter, backend="torch")
         assert bool((res.value - e_star <= res.gap + 1e-9).all())
         assert bool((res.lower_bound <= e_star + 1e-9).all())
@@ -187,10 +187,10 @@ def test_numpy_backend_certificate_against_scipy_at_any_iteration_cap():
         torch.testing.assert_close(res.value, ref.value, rtol=1e-9, atol=1e-12)
 
 
-def test_numpy_backend_isolates_non_finite_problems_like_torch():
+def test_numba_backend_isolates_non_finite_problems_like_torch():
     W = random_wrench_like(5)
     W[1, 2, 3] = float("nan")
-    a = solve_box_lsq(W, backend="numpy")
+    a = solve_box_lsq(W, backend="numba")
     b = solve_box_lsq(W, backend="torch")
     assert a.finite.tolist() == b.finite.tolist() == [True, False, True, True, True]
     assert a.converged.tolist() == b.converged.tolist()
@@ -198,31 +198,38 @@ def test_numpy_backend_isolates_non_finite_problems_like_torch():
     torch.testing.assert_close(a.value, b.value, rtol=1e-9, atol=1e-12, equal_nan=True)
 
 
-def test_cholesky_inverse_factor_matches_lapack():
-    from graspsmith.rigid.energy.qp_numpy import cholesky_inverse_factor
+def test_cholesky_factor_matches_lapack():
+    from graspsmith.rigid.energy.qp_numba import cholesky_factor
 
     rng = np.random.default_rng(0)
     A = rng.standard_normal((20, 6, 9)) * np.logspace(-3, 3, 9)  # badly scaled columns
     M = np.eye(6) + A @ A.transpose(0, 2, 1)
-    Linv = cholesky_inverse_factor(M)
-    L = np.linalg.cholesky(M)
-    np.testing.assert_allclose(Linv @ L, np.broadcast_to(np.eye(6), M.shape), atol=1e-9)
-    np.testing.assert_array_equal(np.triu(Linv, 1), 0.0)
-    # not positive definite: the non-positive pivots' directions are dropped, no exception
-    np.testing.assert_array_equal(
-        cholesky_inverse_factor(-np.broadcast_to(np.eye(3), (2, 3, 3)).copy()), 0.0
-    )
-    semi = np.diag([4.0, 0.0, 1.0])[None]
-    np.testing.assert_allclose(cholesky_inverse_factor(semi)[0], np.diag([0.5, 0.0, 1.0]))
-    with np.errstate(invalid="ignore"):
-        assert np.isnan(cholesky_inverse_factor(np.full((1, 2, 2), np.nan))).any()
+    for Mb in M:
+        L = np.empty((6, 6))
+        cholesky_factor(Mb, L)
+        np.testing.assert_allclose(L, np.linalg.cholesky(Mb), rtol=1e-9, atol=1e-9)
+        np.testing.assert_array_equal(np.triu(L, 1), 0.0)
+
+    def factor(M):
+        L = np.empty_like(M)
+        cholesky_factor(M, L)
+        return L
+
+    # not positive definite: the non-positive pivots become +inf (their directions are
+    # dropped by the forward substitution), no exception
+    L = factor(-np.eye(3))
+    np.testing.assert_array_equal(np.diag(L), np.inf)
+    np.testing.assert_array_equal(np.tril(L, -1), 0.0)
+    L = factor(np.diag([4.0, 0.0, 1.0]))
+    np.testing.assert_array_equal(np.diag(L), [2.0, np.inf, 1.0])
+    assert np.isnan(factor(np.full((2, 2), np.nan))).any()
 
 
-def test_numpy_backend_is_never_worse_than_torch():
-    """Unconverged NumPy problems are re-solved in torch and the smaller gap is kept."""
+def test_numba_backend_is_never_worse_than_torch():
+    """Unconverged compiled-kernel problems are re-solved in torch and the smaller gap is kept."""
     W = random_wrench_like(24, closure_share=0.0)
     for max_iter in (2, 4):
-        a = solve_box_lsq(W, max_iter=max_iter, backend="numpy")
+        a = solve_box_lsq(W, max_iter=max_iter, backend="numba")
         b = solve_box_lsq(W, max_iter=max_iter, backend="torch")
         assert not bool(b.converged.all())
         assert bool((a.gap <= b.gap).all())

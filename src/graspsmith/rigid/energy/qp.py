@@ -24,8 +24,9 @@ The constraints do not depend on W, so by the envelope (Danskin) theorem
 ``dE*/dW = 2 (Wγ*) γ*ᵀ``: evaluate ``‖W γ*‖²`` with γ* detached to get the exact gradient
 (:func:`box_lsq_value` does this).
 
-On CPU the iteration loop runs in NumPy (:mod:`graspsmith.rigid.energy.qp_numpy`, the same
-algorithm with fewer, cheaper operations; see ``backend`` in :func:`solve_box_lsq`).
+On CPU each problem is solved by a compiled kernel (:mod:`graspsmith.rigid.energy.qp_numba`,
+the same algorithm per problem, each stopping at its own convergence; see ``backend`` in
+:func:`solve_box_lsq`); the torch loop serves other devices and very large batches.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ from dataclasses import dataclass
 import torch
 
 from graspsmith.errors import ConfigError, ShapeError
-from graspsmith.rigid.energy import qp_numpy
+from graspsmith.rigid.energy import qp_numba
 
 _LOG = logging.getLogger(__name__)
 
@@ -49,11 +50,12 @@ REFINE_PREDICTOR = False
 #: The polish snaps a variable to a bound when its slack is below its dual and below this
 #: fraction of the box width.
 POLISH_SNAP = 1e-3
-#: ``backend="auto"`` runs the interior-point loop in NumPy for CPU tensors with at most this
-#: many problems, in torch otherwise. Measured on the 2-core CPU (docs/bench_force_closure.md,
-#: "Small-batch solver speed"): NumPy is ~2–3× faster at B ≤ 256, where the cost is
-#: per-operation overhead; at B = 1024 torch's two intra-op threads catch up.
-NUMPY_MAX_BATCH = 512
+#: ``backend="auto"`` uses the compiled kernel for CPU tensors with at most this many
+#: problems, the torch loop otherwise. Measured on the 2-core CPU
+#: (docs/bench_force_closure.md, "Small-batch solver speed"), the kernel is faster at every
+#: batch size tried there (B ≤ 1024); the cap only keeps one call from running for seconds
+#: on a single core.
+COMPILED_MAX_BATCH = 16384
 
 
 @dataclass(frozen=True)
@@ -141,12 +143,11 @@ def solve_box_lsq(
         max_iter: iteration cap; problems not converged by then get ``converged = False``.
         polish: finish with one batched active-set polish step (kept per problem only where
             it lowers the certified gap).
-        backend: where the interior-point loop runs: ``"numpy"`` (CPU only; several times
-            faster than torch at these sizes, where the cost is per-operation overhead),
-            ``"torch"`` (any device), or ``"auto"``: numpy for CPU tensors with
-            B ≤ :data:`NUMPY_MAX_BATCH`, torch otherwise.
-            Both run the same algorithm and agree to float64 round-off; the polish and the
-            certificate of the result are computed in torch either way.
+        backend: where the solver runs: ``"numba"`` (CPU only; a compiled kernel that solves
+            and polishes each problem on its own, several times faster than torch at these
+            sizes, where torch's cost is per-operation overhead), ``"torch"`` (any device),
+            or ``"auto"``: numba for CPU tensors with B ≤ :data:`COMPILED_MAX_BATCH`, torch
+            otherwise. Both run the same algorithm and agree to float64 round-off.
 
     Returns:
         :class:`BoxLsqResult`. Never raises for non-finite values inside W: those problems
@@ -162,10 +163,10 @@ def solve_box_lsq(
         raise ConfigError(f"tolerances must be >= 0 and not both 0, got {tol_rel=}, {tol_abs=}")
     if max_iter < 1:
         raise ConfigError(f"max_iter must be >= 1, got {max_iter}")
-    if backend not in ("auto", "numpy", "torch"):
-        raise ConfigError(f"backend must be 'auto', 'numpy' or 'torch', got {backend!r}")
-    if backend == "numpy" and W.device.type != "cpu":
-        raise ConfigError(f"backend 'numpy' needs a CPU tensor, got W on {W.device}")
+    if backend not in ("auto", "numba", "torch"):
+        raise ConfigError(f"backend must be 'auto', 'numba' or 'torch', got {backend!r}")
+    if backend == "numba" and W.device.type != "cpu":
+        raise ConfigError(f"backend 'numba' needs a CPU tensor, got W on {W.device}")
     B, m, n = W.shape
     W = W.detach().to(torch.float64)
     lo = _bounds(lower, B, n, W, "lower")
@@ -173,19 +174,19 @@ def solve_box_lsq(
     if not bool((hi > lo).all()):
         raise ConfigError(f"upper must exceed lower everywhere; got lower={lower}, upper={upper}")
 
-    use_numpy = backend == "numpy" or (
-        backend == "auto" and W.device.type == "cpu" and B <= NUMPY_MAX_BATCH
+    compiled = backend == "numba" or (
+        backend == "auto" and W.device.type == "cpu" and B <= COMPILED_MAX_BATCH
     )
     opts = dict(tol_rel=tol_rel, tol_abs=tol_abs, max_iter=max_iter, polish=polish)
-    res = _solve(W, lo, hi, use_numpy=use_numpy, **opts)
-    if use_numpy:
-        # The NumPy loop differs from the torch loop by round-off only, but on a nearly
+    res = _solve(W, lo, hi, compiled=compiled, **opts)
+    if compiled:
+        # The kernel differs from the torch loop by round-off only, but on a nearly
         # singular problem round-off decides whether (and when) the interior point
         # converges. Problems that did not converge are solved again in torch; the result
-        # with the smaller certified gap is kept, so the NumPy path is never worse.
+        # with the smaller certified gap is kept, so the compiled path is never worse.
         retry = (res.finite & ~res.converged).nonzero().squeeze(-1)
         if retry.numel():
-            again = _solve(W[retry], lo[retry], hi[retry], use_numpy=False, **opts)
+            again = _solve(W[retry], lo[retry], hi[retry], compiled=False, **opts)
             take = again.gap < res.gap[retry]
             res = _merge(res, retry[take], again, take.nonzero().squeeze(-1))
     if not bool(res.finite.all()):
@@ -205,22 +206,25 @@ def _merge(res: BoxLsqResult, at: torch.Tensor, other: BoxLsqResult, rows: torch
     return BoxLsqResult(**fields)
 
 
-def _solve(W, lo, hi, *, use_numpy, tol_rel, tol_abs, max_iter, polish) -> BoxLsqResult:
+def _solve(W, lo, hi, *, compiled, tol_rel, tol_abs, max_iter, polish) -> BoxLsqResult:
     """:func:`solve_box_lsq` after validation; W (B, m, n) float64, lo/hi (B, n)."""
     finite = torch.isfinite(W).flatten(1).all(-1)  # (B,)
     W = torch.where(finite[:, None, None], W, torch.zeros_like(W))
     opts = dict(tol_rel=tol_rel, tol_abs=tol_abs, max_iter=max_iter)
-    if use_numpy:
-        it = qp_numpy.ipm_loop(
-            W.numpy(), lo.numpy(), hi.numpy(), finite.numpy(),
-            step_to_boundary=STEP_TO_BOUNDARY, refine=REFINE,
-            refine_predictor=REFINE_PREDICTOR, **opts,
+    if compiled:
+        k = qp_numba.solve(
+            W.numpy(), lo.numpy(), hi.numpy(), finite.numpy(), step_to_boundary=STEP_TO_BOUNDARY,
+            refine=REFINE, refine_predictor=REFINE_PREDICTOR, polish=polish,
+            polish_snap=POLISH_SNAP, **opts,
         )
-        best = torch.from_numpy(it.state)
-        best_value, best_bound = torch.from_numpy(it.value), torch.from_numpy(it.bound)
-        iters = torch.from_numpy(it.iterations)
-    else:
-        best, best_value, best_bound, iters = _ipm_loop_torch(W, lo, hi, finite, **opts)
+        value, bound = torch.from_numpy(k.value), torch.from_numpy(k.bound)
+        gap = value - bound
+        return BoxLsqResult(
+            gamma=torch.from_numpy(k.gamma), value=value, lower_bound=bound, gap=gap,
+            kkt_residual=torch.from_numpy(k.kkt), iterations=torch.from_numpy(k.iterations),
+            converged=finite & (gap <= tol_abs + tol_rel * value), finite=finite,
+        )
+    best, best_value, best_bound, iters = _ipm_loop_torch(W, lo, hi, finite, **opts)
 
     x, s1, s2, z1, z2, _ = best.unbind(0)
     x = x.clamp(lo, hi)
@@ -246,7 +250,7 @@ def _solve(W, lo, hi, *, use_numpy, tol_rel, tol_abs, max_iter, polish) -> BoxLs
 
 
 def _ipm_loop_torch(W, lo, hi, finite, *, tol_rel, tol_abs, max_iter):
-    """The interior-point loop in torch (any device); qp_numpy.ipm_loop is its CPU twin.
+    """The interior-point loop in torch (any device); qp_numba.solve is its CPU twin.
 
     W: (B, m, n) float64 with non-finite problems zeroed, lo/hi: (B, n), finite: (B,) bool.
     Returns the best iterate ``(6, B, n)`` (x, s1, s2, z1, z2, WᵀWx), its value and bound
