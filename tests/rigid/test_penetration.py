@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import numpy as np
+import pytest
 import torch
 
+from graspsmith.errors import ConfigError, ShapeError
+from graspsmith.geometry.point_clusters import PointClusters
 from graspsmith.rigid.energy.penetration import (
+    _overlaps_dense,
     hand_in_object_energy,
     object_in_hand_energy,
     self_penetration_energy,
@@ -91,3 +96,63 @@ def test_penetration_gradcheck_float64():
     assert torch.autograd.gradcheck(lambda x: object_in_hand_energy(pts, x, r), (c,))
     pairs = torch.combinations(torch.arange(6), 2)
     assert torch.autograd.gradcheck(lambda x: self_penetration_energy(x, r, pairs), (c,))
+
+
+@pytest.mark.parametrize("dtype", [torch.float64, torch.float32])
+@pytest.mark.parametrize("n_clusters", [1, 7, 300])
+def test_object_in_hand_cluster_kernel_equals_dense(dtype, n_clusters):
+    g = torch.Generator().manual_seed(n_clusters)
+    raw = torch.rand(300, 3, generator=g, dtype=torch.float64) * 0.1
+    clusters = PointClusters.build(raw.numpy(), n_clusters)
+    pts = torch.as_tensor(clusters.points, dtype=dtype)
+    c = (torch.rand(6, 25, 3, generator=g, dtype=torch.float64) * 0.1).to(dtype)
+    c[2, 3] = float("nan")  # a NaN sphere never penetrates, the other grasps are unaffected
+    r = (torch.rand(25, generator=g, dtype=torch.float64) * 0.02 + 0.005).to(dtype)
+    c1, c2 = c.clone().requires_grad_(True), c.clone().requires_grad_(True)
+    e = object_in_hand_energy(pts, c1, r, clusters)
+    e_ref = object_in_hand_energy(pts, c2, r)  # the matrix-product path (any device)
+    e_dense = dense_object_in_hand(pts.double(), torch.nan_to_num(c.double(), nan=1e3), r.double())
+    assert (e_dense > 0).all()
+    ok = torch.arange(6) != 2
+    torch.testing.assert_close(e[ok], e_ref[ok])
+    torch.testing.assert_close(e.double(), e_dense, rtol=1e-5, atol=1e-7)
+    assert torch.isfinite(e_ref).all()
+    e[ok].sum().backward()
+    e_ref[ok].sum().backward()
+    torch.testing.assert_close(c1.grad, c2.grad)
+
+
+def test_object_in_hand_rejects_a_foreign_cluster_index():
+    clusters = PointClusters.build(np.random.default_rng(0).random((50, 3)), 5)
+    with pytest.raises(ShapeError, match="50"):
+        object_in_hand_energy(torch.rand(40, 3), torch.rand(2, 3, 3), torch.ones(3), clusters)
+
+
+def test_point_clusters_bound_their_members():
+    pts = np.random.default_rng(1).random((500, 3))
+    pc = PointClusters.build(pts, 20)
+    np.testing.assert_array_equal(pc.points, pts[pc.order])
+    assert sorted(pc.order.tolist()) == list(range(500))
+    assert pc.n_clusters == 20 and pc.offsets[0] == 0 and pc.offsets[-1] == 500
+    for k in range(pc.n_clusters):
+        members = pc.points[pc.offsets[k] : pc.offsets[k + 1]]
+        d = np.linalg.norm(members - pc.centers[k], axis=-1)
+        assert (d <= pc.radii[k] + 1e-15).all()
+    with pytest.raises(ShapeError):
+        PointClusters.build(np.full((3, 3), np.nan), 2)
+    with pytest.raises(ConfigError):
+        PointClusters.build(pts, 0)
+
+
+def test_self_penetration_kernel_equals_dense_path():
+    g = torch.Generator().manual_seed(3)
+    c = torch.rand(8, 30, 3, generator=g, dtype=torch.float64) * 0.08
+    r = torch.rand(30, generator=g, dtype=torch.float64) * 0.02 + 0.005
+    pairs = torch.combinations(torch.arange(30), 2)[::3]
+    b, i, j = _overlaps_dense(c, r, pairs)
+    assert b.numel() > 0
+    ref = torch.zeros(8, dtype=torch.float64).index_add(
+        0, b, r[i] + r[j] - (c[b, i] - c[b, j]).norm(dim=-1)
+    )
+    torch.testing.assert_close(self_penetration_energy(c, r, pairs), ref)
+    torch.testing.assert_close(self_penetration_energy(c, r, pairs), dense_self(c, r, pairs))

@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import numpy as np
 import torch
+
+from graspsmith.errors import ShapeError
+from graspsmith.geometry.point_clusters import PointClusters
+from graspsmith.rigid.energy.penetration_kernels import deepest_sphere_hits, overlapping_pairs
 
 #: Relative margin (of |p|^2 + |c|^2) on the expanded squared distance when preselecting
 #: object points that may lie in a sphere; far above float32 round-off of the expansion.
@@ -10,43 +15,74 @@ CANDIDATE_MARGIN = 1e-5
 
 
 def object_in_hand_energy(
-    object_points: torch.Tensor, sphere_centers: torch.Tensor, sphere_radii: torch.Tensor
+    object_points: torch.Tensor,
+    sphere_centers: torch.Tensor,
+    sphere_radii: torch.Tensor,
+    clusters: PointClusters | None = None,
 ) -> torch.Tensor:
     """Depth of object surface points inside the hand's collision spheres.
 
     Each object point contributes its deepest penetration over all spheres,
     ``max_s (r_s - |x - c_s|)``, clamped at 0.
 
-    The (B, P, S) table is never differentiated: without autograd, one matrix product of
-    ``[-2c, |c|^2 - r^2]`` with ``[p, 1]`` gives ``|p - c|^2 - r^2 - |p|^2`` for every
-    (grasp, sphere, point), and its minimum over spheres marks the object points that may
-    lie inside some sphere (with a small margin against round-off of the expanded square).
-    Only those rows are re-evaluated exactly, and only the (grasp, point, sphere) triples that
-    actually penetrate enter the differentiable part, so value and gradient equal those of
-    the dense formula at a fraction of its cost.
+    The penetrating (grasp, point, sphere) triples are found without autograd and only they
+    enter the differentiable part, so value and gradient equal those of the dense formula
+    at a fraction of its cost. With ``clusters`` on CPU a compiled kernel finds them,
+    testing only the clusters whose bounding ball meets each sphere
+    (:func:`~graspsmith.rigid.energy.penetration_kernels.deepest_sphere_hits`). Otherwise
+    (any device) one matrix product of ``[-2c, |c|^2 - r^2]`` with ``[p, 1]`` gives
+    ``|p - c|^2 - r^2 - |p|^2`` for every (grasp, sphere, point); its minimum over spheres
+    marks the points that may lie in some sphere (with a margin against round-off of the
+    expanded square), and only those are evaluated exactly.
 
     Args:
         object_points: (P, 3) object surface samples, object frame [m].
         sphere_centers: (B, S, 3) hand collision sphere centres, object frame [m].
         sphere_radii: (S,) radii [m].
+        clusters: optional :class:`~graspsmith.geometry.point_clusters.PointClusters` built
+            from exactly ``object_points`` (same points, same order: ``clusters.points``).
     Returns:
         (B,) summed penetration depth [m].
     """
-    B, S = sphere_centers.shape[:2]
+    B = sphere_centers.shape[0]
+    if clusters is not None and clusters.points.shape[0] != object_points.shape[0]:
+        raise ShapeError(
+            f"clusters index {clusters.points.shape[0]} points, object_points has "
+            f"{object_points.shape[0]}"
+        )
     with torch.no_grad():
-        c = sphere_centers.detach()
-        lhs = torch.cat([-2.0 * c, ((c * c).sum(-1) - sphere_radii**2).unsqueeze(-1)], -1)
-        rhs = torch.cat([object_points, torch.ones_like(object_points[:, :1])], -1)
-        # (B*S, 4) @ (4, P) -> (B, S, P); + |p|^2 gives |p - c|^2 - r^2.
-        excess = (lhs.reshape(B * S, 4) @ rhs.T).view(B, S, -1).amin(1) + (object_points**2).sum(-1)
-        scale = (object_points**2).sum(-1).max() + (c * c).sum(-1).max()
-        b, p = torch.nonzero(excess < CANDIDATE_MARGIN * scale, as_tuple=True)
-        d = (object_points[p].unsqueeze(1) - c[b]).norm(dim=-1)  # (n, S) exact
-        best, s_idx = (sphere_radii - d).max(-1)
-        hit = best > 0
-        b, p, s = b[hit], p[hit], s_idx[hit]
+        if clusters is not None and sphere_centers.device.type == "cpu":
+            b, p, s = (
+                torch.from_numpy(a)
+                for a in deepest_sphere_hits(
+                    clusters.points, clusters.offsets, clusters.centers, clusters.radii,
+                    _f64(sphere_centers), _f64(sphere_radii),
+                )
+            )
+        else:
+            b, p, s = _deepest_hits_dense(object_points, sphere_centers.detach(), sphere_radii)
     depth = sphere_radii[s] - (object_points[p] - sphere_centers[b, s]).norm(dim=-1)
     return sphere_centers.new_zeros(B).index_add(0, b, depth)
+
+
+def _f64(t: torch.Tensor) -> np.ndarray:
+    return np.ascontiguousarray(t.detach().to(torch.float64).numpy())
+
+
+def _deepest_hits_dense(object_points, c, radii):
+    """(b, p, s) of the deepest penetrating sphere per (grasp, point), by one matrix product."""
+    B, S = c.shape[:2]
+    lhs = torch.cat([-2.0 * c, ((c * c).sum(-1) - radii**2).unsqueeze(-1)], -1)
+    rhs = torch.cat([object_points, torch.ones_like(object_points[:, :1])], -1)
+    # (B*S, 4) @ (4, P) -> (B, S, P); + |p|^2 gives |p - c|^2 - r^2.
+    excess = (lhs.reshape(B * S, 4) @ rhs.T).view(B, S, -1).amin(1) + (object_points**2).sum(-1)
+    # per grasp, so that a NaN sphere only affects its own grasp
+    scale = (object_points**2).sum(-1).max() + (c * c).sum(-1).amax(-1, keepdim=True)  # (B, 1)
+    b, p = torch.nonzero(excess < CANDIDATE_MARGIN * scale, as_tuple=True)
+    d = (object_points[p].unsqueeze(1) - c[b]).norm(dim=-1)  # (n, S) exact
+    best, s_idx = (radii - d).max(-1)
+    hit = best > 0
+    return b[hit], p[hit], s_idx[hit]
 
 
 def hand_in_object_energy(hand_point_sdf: torch.Tensor) -> torch.Tensor:
@@ -73,21 +109,33 @@ def self_penetration_energy(
     Returns:
         (B,) summed overlap ``sum relu(r_i + r_j - |c_i - c_j|)`` [m].
 
-    All sphere distances come from one ``cdist`` without autograd, masked to ``pairs``;
-    only the overlapping pairs are differentiated.
+    The overlapping pairs are found without autograd (a compiled loop over the pairs on
+    CPU, one ``cdist`` elsewhere); only they are differentiated.
     """
-    B, S = sphere_centers.shape[:2]
+    B = sphere_centers.shape[0]
     if pairs.numel() == 0:
         return sphere_centers.new_zeros(B)
-    i, j = pairs[:, 0], pairs[:, 1]
     with torch.no_grad():
-        allowed = torch.zeros(S, S, dtype=torch.bool, device=pairs.device)
-        allowed[i, j] = True
-        reach = sphere_radii[:, None] + sphere_radii[None, :]
-        dist = torch.cdist(sphere_centers, sphere_centers)  # (B, S, S)
-        b, si, sj = torch.nonzero((dist < reach) & allowed, as_tuple=True)
+        if sphere_centers.device.type == "cpu":
+            b, si, sj = (
+                torch.from_numpy(a)
+                for a in overlapping_pairs(
+                    _f64(sphere_centers), _f64(sphere_radii), np.ascontiguousarray(pairs.numpy())
+                )
+            )
+        else:
+            b, si, sj = _overlaps_dense(sphere_centers.detach(), sphere_radii, pairs)
     gap = (sphere_centers[b, si] - sphere_centers[b, sj]).norm(dim=-1)
     return sphere_centers.new_zeros(B).index_add(0, b, sphere_radii[si] + sphere_radii[sj] - gap)
+
+
+def _overlaps_dense(c, radii, pairs):
+    """(b, i, j) of the overlapping allowed sphere pairs, from one (B, S, S) ``cdist``."""
+    S = c.shape[1]
+    allowed = torch.zeros(S, S, dtype=torch.bool, device=pairs.device)
+    allowed[pairs[:, 0], pairs[:, 1]] = True
+    reach = radii[:, None] + radii[None, :]
+    return torch.nonzero((torch.cdist(c, c) < reach) & allowed, as_tuple=True)
 
 
 __all__ = ["hand_in_object_energy", "object_in_hand_energy", "self_penetration_energy"]

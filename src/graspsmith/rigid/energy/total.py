@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import torch
 
 from graspsmith.errors import ConfigError
+from graspsmith.geometry.point_clusters import PointClusters
 from graspsmith.rigid.energy.distance import contact_distance_energy
 from graspsmith.rigid.energy.force_closure import force_closure_energy
 from graspsmith.rigid.energy.force_closure_cfg import ForceClosureCfg
@@ -76,7 +77,14 @@ class GraspEnergy:
         n = min(self.cfg.n_object_points, pts.shape[0])
         # Deterministic, evenly spread subset (the samples are already roughly uniform).
         idx = torch.linspace(0, pts.shape[0] - 1, n).round().long()
-        self.object_points = pts[idx]
+        # Grouped into bounding-ball clusters (and stored in cluster order), so that the
+        # object-in-hand term only looks at points near each hand sphere.
+        self.object_clusters = PointClusters.build(
+            pts[idx].detach().cpu().to(torch.float64).numpy(), max(1, round(n**0.5))
+        )
+        self.object_points = torch.as_tensor(
+            self.object_clusters.points, dtype=pts.dtype, device=pts.device
+        )
         self.center = obj.center
 
     def __call__(self, pose: HandPose, contact_idx: torch.Tensor) -> EnergyTerms:
@@ -97,7 +105,7 @@ class GraspEnergy:
         fc = force_closure_energy(cp, sd.normal, self.center, self.cfg.force_closure, tangent_reference=ref)
 
         centers, radii = hand.collision_spheres(fk)
-        e_pen = object_in_hand_energy(self.object_points, centers, radii)
+        e_pen = object_in_hand_energy(self.object_points, centers, radii, self.object_clusters)
         surf = hand.surface_points(fk)
         e_pen = e_pen + hand_in_object_energy(self.obj.signed_distance_grid(surf))
         e_spen = self_penetration_energy(centers, radii, hand.self_collision_pairs)
