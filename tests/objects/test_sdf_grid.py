@@ -94,3 +94,27 @@ def test_grid_error_on_ycb_mesh_near_surface():
     assert err.numel() > 1000
     assert err.max() < 0.6 * g.voxel, (err.max() / g.voxel).item()
     assert err.mean() < 0.05 * g.voxel, (err.mean() / g.voxel).item()
+
+
+@pytest.mark.parametrize("dtype", [torch.float64, torch.float32])
+def test_compiled_grid_kernel_equals_grid_sample(sphere_obj, dtype):
+    """The CPU kernel (value + gradient in one pass) against torch's grid_sample + autograd,
+    inside the box, on its faces, and outside it; NaN stays in its own point."""
+    g = sphere_obj.sdf_grid(SdfGridCfg(resolution=16, padding=0.01))
+    gen = torch.Generator().manual_seed(0)
+    p = (torch.rand(400, 3, generator=gen, dtype=torch.float64) - 0.5) * 0.2  # some outside
+    p[:5] = torch.as_tensor(g.origin)  # lowest corner
+    p[5:10] = torch.as_tensor(g.origin) + g.voxel * (np.array(g.shape_xyz) - 1)  # highest
+    p = p.to(dtype)
+    a, b = p.clone().requires_grad_(True), p.clone().requires_grad_(True)
+    va, vb = g.query(a), g._query_grid_sample(b)
+    tol = dict(rtol=1e-9, atol=1e-12) if dtype == torch.float64 else dict(rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(va, vb, **tol)
+    w = torch.rand(400, generator=gen, dtype=torch.float64).to(dtype)
+    (va * w).sum().backward()
+    (vb * w).sum().backward()
+    torch.testing.assert_close(a.grad[10:], b.grad[10:], **tol)  # corners: one-sided choices
+    q = p[:3].clone()
+    q[1, 2] = float("nan")
+    out = g.query(q)
+    assert torch.isnan(out[1]) and torch.isfinite(out[[0, 2]]).all()

@@ -42,6 +42,7 @@ from graspsmith.errors import (
     NonFiniteError,
     ShapeError,
 )
+from graspsmith.geometry.grid_kernels import trilinear_with_gradient
 
 _log = logging.getLogger(__name__)
 
@@ -713,6 +714,13 @@ class SdfGrid:
                 f"points must be (..., 3) floating point, got {tuple(points.shape)} {points.dtype}"
             )
         lead = points.shape[:-1]
+        if points.device.type == "cpu":  # compiled kernel: value and gradient in one pass
+            return _GridSdfFn.apply(points.reshape(-1, 3), self).reshape(lead)
+        return self._query_grid_sample(points)
+
+    def _query_grid_sample(self, points: torch.Tensor) -> torch.Tensor:
+        """:meth:`query` by ``torch.nn.functional.grid_sample`` (any device)."""
+        lead = points.shape[:-1]
         vol, lo, span = self._tensors(points.device, points.dtype)
         p = points.reshape(-1, 3)
         pc = torch.maximum(torch.minimum(p, lo + span), lo)
@@ -720,6 +728,24 @@ class SdfGrid:
         g = (2.0 * (pc - lo) / span - 1.0).reshape(1, 1, 1, -1, 3)
         val = F.grid_sample(vol, g, mode="bilinear", padding_mode="border", align_corners=True)
         return (val.reshape(-1) + outside).reshape(lead)
+
+
+class _GridSdfFn(torch.autograd.Function):
+    """Trilinear grid SDF on CPU: value and gradient from one compiled pass."""
+
+    @staticmethod
+    def forward(ctx, points: torch.Tensor, grid: SdfGrid) -> torch.Tensor:  # type: ignore[override]
+        p = np.ascontiguousarray(points.detach().to(torch.float64).numpy())
+        value = np.empty(p.shape[0])
+        grad = np.empty_like(p)
+        trilinear_with_gradient(grid.values, grid.origin, float(grid.voxel), p, value, grad)
+        ctx.save_for_backward(torch.from_numpy(grad).to(points.dtype))
+        return torch.from_numpy(value).to(points.dtype)
+
+    @staticmethod
+    def backward(ctx, grad_out: torch.Tensor):  # type: ignore[override]
+        (grad,) = ctx.saved_tensors
+        return grad_out.unsqueeze(-1) * grad, None
 
 
 __all__ = [
