@@ -115,6 +115,12 @@ class KinematicTree:
                 is_slide[i, s] = jt == mujoco.mjtJoint.mjJNT_SLIDE
                 ref[j] = m.qpos0[int(m.jnt_qposadr[j])]
         self.n_joints = J
+        #: float64 copies of the tree's constants (for compiled kernels, e.g.
+        #: :class:`graspsmith.hands.point_kinematics.LinkVectorKinematics`).
+        self.numpy_arrays = {
+            "R0": R0, "p0": p0, "slot_j": slot_j, "axis": axis, "anchor": anchor,
+            "is_slide": is_slide, "ref": ref,
+        }
         self.levels: list[torch.Tensor] = []
         for dlev in range(1, max(depth) + 1):
             idx = [i for i in range(L) if depth[i] == dlev]

@@ -29,6 +29,7 @@ from graspsmith.hands.link_geometry import (
     sample_surface_points,
 )
 from graspsmith.hands.mjcf import ModelSource, build_hand_mjspec, place_root, resolve_model_file
+from graspsmith.hands.point_kinematics import HandPoints, LinkVectorKinematics
 from graspsmith.hands.spec import GRASP_TYPES, HandSpec
 from graspsmith.tensor_cfg import TensorCfg
 
@@ -292,6 +293,16 @@ class HandModel:
         self._surf_link = torch.tensor(data.surf_link, dtype=torch.long, device=dev)
         self._surf_local = torch.tensor(data.surf_local, **kw)
         self.self_collision_pairs = self._self_pairs()
+        # All of hand_points' vectors in one set, for the fused CPU kinematics.
+        M, S, Q = len(data.cand_link), len(data.sph_link), len(data.surf_link)
+        self._point_split = (M, M, M, S, Q)
+        self._link_vectors = LinkVectorKinematics(
+            self.tree,
+            np.concatenate([data.cand_link, data.cand_link, data.cand_link, data.sph_link, data.surf_link]),
+            np.concatenate([data.cand_local, data.cand_normal, np.tile([1.0, 0.0, 0.0], (M, 1)),
+                            data.sph_local, data.surf_local]),
+            np.concatenate([np.ones(M, bool), np.zeros(2 * M, bool), np.ones(S + Q, bool)]),
+        )
 
     def _self_pairs(self) -> torch.Tensor:
         link = self._sph_link.cpu().numpy()
@@ -383,6 +394,29 @@ class HandModel:
         """
         self._check_q(q)
         return self.tree.forward(translation, rotation, self.coupling.full(q))
+
+    def hand_points(self, translation: torch.Tensor, rotation: torch.Tensor,
+                    q: torch.Tensor) -> HandPoints:
+        """Contact candidates (with normals and link x-axes), sphere centres and surface
+        samples in the world, differentiable w.r.t. the pose.
+
+        On CPU one fused compiled pass (:class:`~graspsmith.hands.point_kinematics.LinkVectorKinematics`)
+        replaces :meth:`forward_kinematics` + :meth:`contact_candidates` +
+        :meth:`collision_spheres` + :meth:`surface_points`; elsewhere those are used.
+
+        Args:
+            translation: (B, 3) root position [m]; rotation: (B, 3, 3) root orientation;
+                q: (B, D) independent joints [rad or m]; object/world frame.
+        """
+        self._check_q(q)
+        joints = self.coupling.full(q)
+        if translation.device.type == "cpu":
+            parts = self._link_vectors(translation, rotation, joints).split(self._point_split, dim=1)
+            return HandPoints(*parts)
+        fk = self.tree.forward(translation, rotation, joints)
+        cand, nrm = self.contact_candidates(fk)
+        xaxis = fk.link_rot.index_select(1, self._cand_link)[..., :, 0]
+        return HandPoints(cand, nrm, xaxis, self.collision_spheres(fk)[0], self.surface_points(fk))
 
     def contact_candidates(self, fk: HandFK) -> tuple[torch.Tensor, torch.Tensor]:
         """Contact candidates in the world.

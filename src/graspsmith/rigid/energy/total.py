@@ -90,24 +90,21 @@ class GraspEnergy:
     def __call__(self, pose: HandPose, contact_idx: torch.Tensor) -> EnergyTerms:
         """Energies of ``pose`` with contacts at candidate indices ``contact_idx`` (B, C)."""
         hand, w = self.hand, self.cfg.weights
-        fk = hand.forward_kinematics(pose.translation, pose.rotation, pose.q)
-        cand_p, cand_n = hand.contact_candidates(fk)  # (B, M, 3)
+        hp = hand.hand_points(pose.translation, pose.rotation, pose.q)
         gather = contact_idx.unsqueeze(-1).expand(-1, -1, 3)
-        cp = cand_p.gather(1, gather)
-        cn_hand = cand_n.gather(1, gather)
+        cp = hp.candidates.gather(1, gather)
+        cn_hand = hp.candidate_normals.gather(1, gather)
 
         sd = self.obj.signed_distance(cp)
         e_dis = contact_distance_energy(sd.distance, sd.normal, cn_hand)
         # Orient each friction cone by its contact link's x-axis, so E_FC turns with the hand
         # (the energy is invariant under a common rigid motion of hand and object).
-        link = hand.candidate_links[contact_idx]  # (B, C)
-        ref = fk.link_rot.gather(1, link[..., None, None].expand(-1, -1, 3, 3))[..., :, 0]
+        ref = hp.candidate_xaxis.gather(1, gather)
         fc = force_closure_energy(cp, sd.normal, self.center, self.cfg.force_closure, tangent_reference=ref)
 
-        centers, radii = hand.collision_spheres(fk)
+        centers, radii = hp.sphere_centers, hand.sphere_radii
         e_pen = object_in_hand_energy(self.object_points, centers, radii, self.object_clusters)
-        surf = hand.surface_points(fk)
-        e_pen = e_pen + hand_in_object_energy(self.obj.signed_distance_grid(surf))
+        e_pen = e_pen + hand_in_object_energy(self.obj.signed_distance_grid(hp.surface_points))
         e_spen = self_penetration_energy(centers, radii, hand.self_collision_pairs)
         e_joints = joint_limit_energy(pose.q, hand.lower, hand.upper)
 
