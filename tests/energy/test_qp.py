@@ -171,8 +171,14 @@ def test_numba_and_torch_backends_agree(B):
         tol = (a.gap + b.gap).max() + 1e-13 * (1 + b.value.abs().max())
         assert float((a.value - b.value).abs().max()) <= float(tol)
         assert bool((a.gap <= 1e-11 + 1e-9 * a.value).all())
-        # the iterates differ only by round-off, so the iteration counts agree (almost) always
-        assert float((a.iterations == b.iterations).double().mean()) >= 0.9
+        # the kernel stops early where an early polish certifies the optimum
+        assert bool((a.iterations <= b.iterations).all())
+        # without the polish the iterates differ only by round-off, so the iteration counts
+        # agree (almost) always
+        a0 = solve_box_lsq(W, lower, upper, backend="numba", polish=False)
+        b0 = solve_box_lsq(W, lower, upper, backend="torch", polish=False)
+        assert float((a0.iterations == b0.iterations).double().mean()) >= 0.9
+        torch.testing.assert_close(a0.value, b0.value, rtol=1e-9, atol=1e-12)
 
 
 def test_numba_backend_certificate_against_scipy_at_any_iteration_cap():

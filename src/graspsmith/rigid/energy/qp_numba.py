@@ -12,7 +12,10 @@ the same start (middle of the box, duals balancing the initial gradient), Mehrot
 predictor-corrector steps with the Woodbury solve through ``M = I + W D⁻¹ Wᵀ = L Lᵀ`` (one
 step of iterative refinement on the corrector), the same certificate, acceptance and
 best-iterate rules, and the same active-set polish (minimum-norm least squares on the free
-variables, kept only where it lowers the certified gap). One numerical difference: where M
+variables, kept only where it lowers the certified gap). The polish is also tried early, as
+a crossover, once the certified relative gap falls below ``POLISH_TRY_GAP``: where it
+certifies the optimum the problem stops there (typically 2–3 iterations sooner), so the
+kernel never iterates more than the torch loop. One numerical difference: where M
 is not numerically positive definite (condition ≳ 1e16, nearly singular problems late in
 the iteration), the non-positive pivots' directions are dropped (a modified Cholesky
 factorisation, S. Wright, SIAM J. Optim. 9, 1999), while torch goes on with LAPACK's failed
@@ -29,6 +32,11 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
+
+#: The first early polish is tried once the certified relative gap is below this; each
+#: failed try defers the next until the gap has shrunk by POLISH_TRY_FACTOR again.
+POLISH_TRY_GAP = 1e-3
+POLISH_TRY_FACTOR = 1e-2
 
 _JIT = dict(cache=True, error_model="numpy", nogil=True, fastmath={"reassoc", "contract", "nsz"})
 
@@ -304,9 +312,19 @@ def _solve_one(W, lo, hi, tol_rel, tol_abs, max_iter, stb, refine, refine_predic
     new = np.empty((6, n))
     xc = np.empty(n)
     iters = 0
+    polished = False
+    next_try = POLISH_TRY_GAP  # relative gap at which the next early polish is tried
     for _ in range(max_iter):
         if bv - bb <= tol_abs + tol_rel * bv:
             break
+        if polish and bv - bb <= next_try * max(bv, 1e-300):
+            # Crossover: once the interior point is close, the active set is usually
+            # identified and the polish lands on the exact optimum; stop if it certifies.
+            pv, pb = _polish(W, best, lo, hi, bv, bb, snap, x_out)
+            if pv - pb <= tol_abs + tol_rel * pv:
+                bv, bb, polished = pv, pb, True
+                break
+            next_try = (bv - bb) / max(bv, 1e-300) * POLISH_TRY_FACTOR
         _mehrotra_step(W, S, lo, hi, stb, refine, refine_predictor, new)
         for c in range(n):
             xc[c] = min(max(new[0, c], lo[c]), hi[c])
@@ -326,7 +344,9 @@ def _solve_one(W, lo, hi, tol_rel, tol_abs, max_iter, stb, refine, refine_predic
         if vn - bn <= bv - bb:  # keep the iterate with the smallest certified gap
             best[:] = S
             bv, bb = vn, bn
-    if polish:
+    if polished:
+        pass
+    elif polish:
         bv, bb = _polish(W, best, lo, hi, bv, bb, snap, x_out)
     else:
         for c in range(n):
