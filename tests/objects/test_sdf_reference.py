@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 import trimesh
 
@@ -100,3 +101,47 @@ def test_gradient_normal_is_differentiable_and_matches_finite_differences():
             dp[0, i, k] = h
             fd = ((obj.signed_distance(p0 + dp).normal - obj.signed_distance(p0 - dp).normal)[0, i] * v).sum() / (2 * h)
             torch.testing.assert_close(g[0, i, k], fd, rtol=1e-5, atol=1e-7)
+
+
+def _open_bowl_sdf() -> MeshSdf:
+    """A hemisphere shell without its cap: open, so signs beyond the band come from the
+    winding number."""
+    m = trimesh.creation.icosphere(subdivisions=3, radius=0.05)
+    keep = m.triangles_center[:, 2] < 0.01
+    m = trimesh.Trimesh(m.vertices, m.faces[keep], process=True)
+    return MeshSdf(m.vertices, m.faces, watertight=False)
+
+
+@pytest.mark.parametrize("dtype", [torch.float64, torch.float32])
+@pytest.mark.parametrize("which", ["ycb", "box", "open"])
+def test_compiled_closest_features_equal_the_torch_path(which, dtype):
+    """The Numba kernel (CPU default) against the torch implementation (other devices):
+    distance, closest point, normal, face, and the gradients through distance and normal."""
+    rng = np.random.default_rng(3)
+    if which == "ycb":
+        sdf = load_object("ycb:006_mustard_bottle").sdf
+    elif which == "box":
+        sdf = load_object("primitive:box:x=0.1,y=0.06,z=0.04").sdf
+    else:
+        sdf = _open_bowl_sdf()
+    lo, hi = sdf.vertices.min(0), sdf.vertices.max(0)
+    p0 = torch.as_tensor(rng.uniform(lo - 0.02, hi + 0.02, (300, 3)), dtype=dtype)
+    # also points on the surface (closest point = the point: face normal, zero Jacobian)
+    p0[:5] = torch.as_tensor(sdf.vertices[:5], dtype=dtype)
+    a, b = p0.clone().requires_grad_(True), p0.clone().requires_grad_(True)
+    ra, rb = sdf._query(a, compiled=True), sdf._query(b, compiled=False)
+    tol = dict(rtol=1e-9, atol=1e-12) if dtype == torch.float64 else dict(rtol=1e-4, atol=2e-6)
+    assert torch.equal(ra.face, rb.face)
+    torch.testing.assert_close(ra.distance, rb.distance, **tol)
+    torch.testing.assert_close(ra.closest, rb.closest, **tol)
+    # In float32 the torch path's direction of a point ~1e-9 m off the surface is round-off
+    # (the kernel works in float64): compare normals and gradients away from the surface.
+    ok = torch.ones(300, dtype=torch.bool) if dtype == torch.float64 else rb.distance.abs() > 1e-6
+    assert int(ok.sum()) > 250
+    torch.testing.assert_close(ra.normal[ok], rb.normal[ok], **tol)
+    w_d = torch.as_tensor(rng.normal(size=300), dtype=dtype) * ok
+    w_n = torch.as_tensor(rng.normal(size=(300, 3)), dtype=dtype) * ok[:, None]
+    (ga,) = torch.autograd.grad((ra.distance * w_d).sum() + (ra.normal * w_n).sum(), a)
+    (gb,) = torch.autograd.grad((rb.distance * w_d).sum() + (rb.normal * w_n).sum(), b)
+    grad_tol = dict(rtol=1e-7, atol=1e-9) if dtype == torch.float64 else dict(rtol=1e-3, atol=1e-3)
+    torch.testing.assert_close(ga, gb, **grad_tol)

@@ -43,6 +43,7 @@ from graspsmith.errors import (
     ShapeError,
 )
 from graspsmith.geometry.grid_kernels import trilinear_with_gradient
+from graspsmith.geometry.sdf_kernels import closest_features
 
 _log = logging.getLogger(__name__)
 
@@ -350,6 +351,22 @@ class _SignedDistanceFn(torch.autograd.Function):
         return grad_out.unsqueeze(-1) * grad_dir, None, None
 
 
+class _DistanceNormalFn(torch.autograd.Function):
+    """(distance, normal) = f(points) with their Jacobians computed in forward:
+    ``d distance / dp = grad_dir`` (M, 3) and ``d normal / dp = jac`` (M, 3, 3), symmetric."""
+
+    @staticmethod
+    def forward(ctx, points, distance, normal, grad_dir, jac):  # type: ignore[override]
+        ctx.save_for_backward(grad_dir, jac)
+        return distance.clone(), normal.clone()
+
+    @staticmethod
+    def backward(ctx, g_distance, g_normal):  # type: ignore[override]
+        grad_dir, jac = ctx.saved_tensors
+        g = g_distance.unsqueeze(-1) * grad_dir + (jac @ g_normal.unsqueeze(-1)).squeeze(-1)
+        return g, None, None, None, None
+
+
 class MeshSdf:
     """Exact signed distance to one triangle mesh (see the module docstring).
 
@@ -483,11 +500,17 @@ class MeshSdf:
             ShapeError: last dimension is not 3 or dtype is not floating point.
             NonFiniteError: a point is NaN or inf.
         """
+        return self._query(points, compiled=points.device.type == "cpu")
+
+    def _query(self, points: torch.Tensor, compiled: bool) -> SignedDistanceResult:
+        """:meth:`query`; ``compiled`` picks the Numba closest-feature kernel (CPU, gradient
+        normals) over the torch implementation (any device, every normal mode)."""
         if points.shape[-1:] != (3,) or not points.is_floating_point():
             raise ShapeError(
                 f"points must be (..., 3) floating point, got {tuple(points.shape)} {points.dtype}"
             )
         lead = points.shape[:-1]
+        grad_on = torch.is_grad_enabled()
         with torch.no_grad():
             p = points.detach().reshape(-1, 3)
             if not bool(torch.isfinite(p).all()):
@@ -497,6 +520,9 @@ class MeshSdf:
             pT = p.T.contiguous()  # (3, M)
             if p.dtype == torch.float64 and self.cfg.refine_float64:
                 face = self._refine(pT, face, t)
+            if compiled and self.cfg.normal_mode == "gradient":
+                with torch.set_grad_enabled(grad_on):  # the caller's autograd mode
+                    return self._query_compiled(points, p, face, wsign)
             fv = t["f"][face]  # (M, 3)
             vT = t["vT"]
             aT, bT, cT = vT[:, fv[:, 0]], vT[:, fv[:, 1]], vT[:, fv[:, 2]]  # (3, M)
@@ -541,6 +567,27 @@ class MeshSdf:
                 points.reshape(-1, 3), aT.T, bT.T, cT.T, region, fn.T, sign
             )
         distance = _SignedDistanceFn.apply(points.reshape(-1, 3), sdist, grad_dir)
+        return SignedDistanceResult(
+            distance=distance.reshape(lead),
+            normal=normal.reshape(*lead, 3),
+            closest=closest.reshape(*lead, 3),
+            face=face.reshape(lead),
+        )
+
+    def _query_compiled(self, points: torch.Tensor, p: torch.Tensor, face: torch.Tensor,
+                        wsign: torch.Tensor) -> SignedDistanceResult:
+        """:meth:`query`'s closest-feature part by the compiled kernel (CPU, gradient normals)."""
+        lead = points.shape[:-1]
+        m = p.shape[0]
+        arrays = (np.empty(m), np.empty((m, 3)), np.empty((m, 3)), np.empty((m, 3)), np.empty((m, 3, 3)))
+        closest_features(
+            np.ascontiguousarray(p.to(torch.float64).numpy()), np.ascontiguousarray(face.numpy()),
+            np.ascontiguousarray(wsign.to(torch.float64).numpy()), self.vertices, self.faces,
+            self.face_normals, self.vertex_normals, self.edge_neighbours, self.watertight,
+            self.sign_band, *arrays,
+        )
+        dist, closest, normal, grad_dir, jac = (torch.from_numpy(a).to(p.dtype) for a in arrays)
+        distance, normal = _DistanceNormalFn.apply(points.reshape(-1, 3), dist, normal, grad_dir, jac)
         return SignedDistanceResult(
             distance=distance.reshape(lead),
             normal=normal.reshape(*lead, 3),
