@@ -112,9 +112,10 @@ def tangent_frame_from_reference(normals: torch.Tensor, reference: torch.Tensor)
     good = norm > REFERENCE_TANGENT_EPS * reference.norm(dim=-1, keepdim=True).clamp_min(1e-30)
     t1 = proj / torch.where(good, norm, torch.ones_like(norm))
     t2 = torch.linalg.cross(normals, t1)
-    fallback = tangent_frame(normals)
     t = torch.stack([t1, t2], -2)
-    return torch.where(good[..., None], t, fallback)
+    if bool(good.all()):  # the usual case: no fallback frame needed
+        return t
+    return torch.where(good[..., None], t, tangent_frame(normals))
 
 
 def friction_cone_edges(
@@ -199,6 +200,8 @@ def _sanitize(points, normals, center):
         & torch.isfinite(c).all(-1)
     )
     ok = ok & (normals.detach().norm(dim=-1) > MIN_NORMAL_NORM).all(-1)
+    if bool(ok.all()):
+        return ok, points, normals, c
     m3 = ok[:, None, None]
     points = torch.where(m3, points, torch.zeros_like(points))
     normals = torch.where(m3, normals, torch.ones_like(normals))
