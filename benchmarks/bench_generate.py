@@ -32,6 +32,7 @@ def _median_ms(fn, reps: int) -> float:
 def profile_energy(syn: GraspSynthesizer, batch: int, reps: int = 20) -> dict:
     """Median forward+backward time [ms] of each energy part, in isolation, for one batch."""
     from graspsmith.rigid.energy.force_closure import force_closure_energy
+    from graspsmith.rigid.energy.penetration import object_in_hand_energy, self_penetration_energy
     from graspsmith.rigid.pose import HandPose
 
     gen = torch.Generator().manual_seed(0)
@@ -44,14 +45,18 @@ def profile_energy(syn: GraspSynthesizer, batch: int, reps: int = 20) -> dict:
         cp0 = hand.contact_candidates(fk0)[0].gather(1, idx.unsqueeze(-1).expand(-1, -1, 3))
         nrm0 = obj.signed_distance(cp0).normal
         surf0 = hand.surface_points(fk0)
+        hp0 = hand.hand_points(p0.translation, p0.rotation, p0.q)
 
     def fk_part():
         x = x0.clone().requires_grad_(True)
         p = HandPose.from_flat(x)
-        fk = hand.forward_kinematics(p.translation, p.rotation, p.q)
-        c, _ = hand.contact_candidates(fk)
-        centers, _ = hand.collision_spheres(fk)
-        (c.sum() + centers.sum() + hand.surface_points(fk).sum()).backward()
+        hp = hand.hand_points(p.translation, p.rotation, p.q)
+        sum(v.sum() for v in vars(hp).values()).backward()
+
+    def penetration():
+        c = hp0.sphere_centers.clone().requires_grad_(True)
+        e = object_in_hand_energy(syn.energy.object_points, c, hand.sphere_radii, syn.energy.object_clusters)
+        (e + self_penetration_energy(c, hand.sphere_radii, hand.self_collision_pairs)).sum().backward()
 
     def sdf_exact():
         q = cp0.clone().requires_grad_(True)
@@ -72,7 +77,7 @@ def profile_energy(syn: GraspSynthesizer, batch: int, reps: int = 20) -> dict:
 
     return {name: _median_ms(fn, reps) for name, fn in
             [("fk+points", fk_part), ("sdf_exact", sdf_exact), ("sdf_grid", sdf_grid),
-             ("force_closure", fc), ("energy_total", total)]}
+             ("penetration", penetration), ("force_closure", fc), ("energy_total", total)]}
 
 
 def main() -> None:
