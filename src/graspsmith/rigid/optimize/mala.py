@@ -30,6 +30,7 @@ from graspsmith.rigid.optimize.mala_cfg import MalaCfg
 from graspsmith.rigid.pose import HandPose
 
 EnergyFn = Callable[[HandPose, torch.Tensor], EnergyTerms]
+_INV_SQRT2 = 0.5**0.5
 InitFn = Callable[[int, torch.Generator], tuple[HandPose, torch.Tensor]]
 
 
@@ -109,7 +110,10 @@ class MalaStar:
         if cfg.grad_clip is not None:
             g = g.clamp(-cfg.grad_clip, cfg.grad_clip)
         finite_rows = torch.isfinite(self.energy)
-        g2 = (g[finite_rows] ** 2).mean(0) if finite_rows.any() else torch.zeros_like(g[0])
+        if bool(finite_rows.all()):
+            g2 = (g * g).mean(0)
+        else:
+            g2 = (g[finite_rows] ** 2).mean(0) if finite_rows.any() else torch.zeros_like(g[0])
         self.v = cfg.rmsprop_mu * g2.unsqueeze(0) + (1 - cfg.rmsprop_mu) * self.v
         x_new = self.x - s.unsqueeze(-1) * g / (self.v.sqrt() + 1e-6)
         x_new = torch.where(self.frozen, self.x, x_new)
@@ -142,8 +146,8 @@ class MalaStar:
         e_new, g_new, terms_new = self._evaluate(x_new, idx_new)
 
         temp = cfg.start_temperature * cfg.temperature_decay ** torch.div(self.k, cfg.annealing_period, rounding_mode="floor").to(self.dtype)
-        if cfg.adaptive_temperature:
-            temp = temp * (1 + torch.distributions.Normal(0.0, 1.0).cdf(z.clamp(-10, 10)))
+        if cfg.adaptive_temperature:  # T_i = T (1 + Φ(z_i)), Φ the standard normal CDF
+            temp = temp * (1.5 + 0.5 * torch.erf(z.clamp(-10, 10) * _INV_SQRT2))
         u = torch.rand(B, generator=self.gen, dtype=self.dtype, device=self.device)
         with torch.no_grad():
             ratio = torch.exp(((self.energy - e_new) / temp).clamp(max=0.0))
@@ -173,6 +177,8 @@ class MalaStar:
     @staticmethod
     def _z_scores(e: torch.Tensor) -> torch.Tensor:
         fin = torch.isfinite(e)
+        if e.numel() >= 2 and bool(fin.all()):
+            return (e - e.mean()) / e.std().clamp_min(1e-12)
         if fin.sum() < 2:
             return torch.zeros_like(e)
         mu = e[fin].mean()
