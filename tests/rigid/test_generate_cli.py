@@ -89,3 +89,15 @@ def test_parallel_workers_give_the_same_grasps(tmp_path, capsys):
         assert a["translation"].shape == (6, 3)
         for key in ("translation", "quaternion_wxyz", "joint_values", "contact_indices", "grasp_ids"):
             np.testing.assert_allclose(b[key][()], a[key][()], rtol=1e-5, atol=1e-6, err_msg=key)
+
+
+def test_workers_option_auto_and_validation(tmp_path, capsys):
+    from graspsmith.cli.rigid import _workers
+
+    assert _workers("auto") >= 1 and _workers("3") == 3
+    base = ["rigid", "generate", "--hand", "allegro", "--object", "primitive:sphere", "--steps", "1",
+            "--num-grasps", "2", "--batch-size", "2", "--no-progress"]
+    for bad in ("0", "two"):
+        assert main([*base, "--workers", bad, "--out", str(tmp_path / bad)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and "--workers" in err and bad in err

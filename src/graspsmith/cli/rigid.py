@@ -31,12 +31,30 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--energy", default="graspqp", help="force-closure energy: graspqp (ours) | dexgraspnet | tdg (ablations)")
     g.add_argument("--dtype", default="float32", choices=["float32", "float64"])
     g.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
-    g.add_argument("--workers", type=int, default=1,
-                   help="batches optimised in parallel processes (threads are split between them; "
-                        "results do not depend on it)")
+    g.add_argument("--workers", default="auto",
+                   help="batches optimised in parallel processes, or 'auto' (default): one per "
+                        "usable CPU core, at most one per batch; threads are split between them "
+                        "and results do not depend on it")
     g.add_argument("--out", required=True, help="output run directory")
     g.add_argument("--no-progress", action="store_true", help="no progress bar")
     g.set_defaults(func=_generate)
+
+
+def _workers(value: str) -> int:
+    """``--workers``: a positive int, or 'auto' = the CPU cores this process may use."""
+    import os
+
+    from graspsmith.errors import ConfigError
+
+    if value == "auto":
+        return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
+    try:
+        n = int(value)
+    except ValueError:
+        raise ConfigError(f"--workers must be a positive integer or 'auto', got {value!r}") from None
+    if n < 1:
+        raise ConfigError(f"--workers must be >= 1, got {n}")
+    return n
 
 
 def _generate(args: argparse.Namespace) -> int:
@@ -57,6 +75,7 @@ def _generate(args: argparse.Namespace) -> int:
         torch.set_num_threads(args.threads)
     if args.steps < 0:
         raise ConfigError(f"--steps must be >= 0, got {args.steps}")
+    workers = _workers(args.workers)
     mala = MalaCfg(n_steps=args.steps)
     if args.optimizer == "mala":
         mala = MalaCfg.plain_mala(n_steps=args.steps)
@@ -93,7 +112,7 @@ def _generate(args: argparse.Namespace) -> int:
                             acc=f"{st.acceptance:.2f}", resets=sum(resets.values()), refresh=False)
 
     try:
-        result = synthesize(cfg, out=args.out, progress=progress, workers=args.workers)
+        result = synthesize(cfg, out=args.out, progress=progress, workers=workers)
     finally:
         bar.close()
     gs = result.grasps
