@@ -82,7 +82,7 @@ def test_bad_input_fails_with_one_clear_line_and_leaves_nothing(tmp_path, capsys
 def test_parallel_workers_give_the_same_grasps(tmp_path, capsys):
     common = ["rigid", "generate", "--hand", "allegro", "--object", "primitive:sphere", "--steps", "20",
               "--num-grasps", "6", "--batch-size", "3", "--no-progress", "--threads", "2"]
-    assert main([*common, "--out", str(tmp_path / "serial")]) == 0
+    assert main([*common, "--workers", "1", "--out", str(tmp_path / "serial")]) == 0
     assert main([*common, "--workers", "2", "--out", str(tmp_path / "parallel")]) == 0
     capsys.readouterr()
     with h5py.File(tmp_path / "serial" / "grasps.h5") as a, h5py.File(tmp_path / "parallel" / "grasps.h5") as b:
