@@ -12,26 +12,17 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 import torch
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_force_closure import make_grasps  # noqa: E402
+from bench_generate import _median_ms  # noqa: E402
 
 from graspsmith.rigid.energy.force_closure import wrench_matrix  # noqa: E402
 from graspsmith.rigid.energy.force_closure_cfg import ForceClosureCfg  # noqa: E402
 from graspsmith.rigid.energy.qp import solve_box_lsq  # noqa: E402
-
-
-def _median_ms(fn, reps: int) -> float:
-    times = []
-    for _ in range(reps):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return 1e3 * sorted(times)[len(times) // 2]
 
 
 def main() -> None:
