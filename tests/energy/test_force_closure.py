@@ -410,3 +410,36 @@ def test_wrong_shapes_raise():
 def test_bad_config_raises(kw):
     with pytest.raises(ConfigError):
         ForceClosureCfg(**kw)
+
+
+@pytest.mark.parametrize("divide", [True, False])
+def test_compiled_cone_wrench_kernel_equals_torch_and_gradcheck(divide):
+    """The CPU kernel of the reference-oriented wrench matrix against the torch formula:
+    values, gradients w.r.t. normals, arms and references, and gradcheck in float64."""
+    from graspsmith.rigid.energy.force_closure import REFERENCE_TANGENT_EPS, _wrenches
+    from graspsmith.rigid.energy.force_closure_kernels import cone_wrench_matrix
+
+    g = torch.Generator().manual_seed(4)
+    n = torch.nn.functional.normalize(torch.randn(4, 6, 3, generator=g, dtype=F64), dim=-1)
+    a = 0.05 * torch.randn(4, 6, 3, generator=g, dtype=F64)
+    r = torch.randn(4, 6, 3, generator=g, dtype=F64)
+    args = (0.2, 4, divide, 5.0, REFERENCE_TANGENT_EPS)
+    x1 = [t.clone().requires_grad_(True) for t in (n, a, r)]
+    x2 = [t.clone().requires_grad_(True) for t in (n, a, r)]
+    W1 = cone_wrench_matrix(*x1, *args)
+    W2 = _wrenches(friction_cone_edges(x2[0], 0.2, 4, divide, x2[2]), x2[1], 5.0)
+    torch.testing.assert_close(W1, W2, rtol=1e-13, atol=1e-15)
+    G = torch.randn(W1.shape, generator=g, dtype=F64)
+    (W1 * G).sum().backward()
+    (W2 * G).sum().backward()
+    for u, v in zip(x1, x2, strict=True):
+        torch.testing.assert_close(u.grad, v.grad, rtol=1e-12, atol=1e-14)
+    small = [t[:2, :3].clone().requires_grad_(True) for t in (n, a, r)]
+    assert torch.autograd.gradcheck(lambda *x: cone_wrench_matrix(*x, *args), small)
+    # a reference parallel to its normal: the kernel declines, the torch path's fallback
+    # frame is used (and the energy stays finite)
+    r_bad = r.clone()
+    r_bad[1, 2] = 3.0 * n[1, 2]
+    assert cone_wrench_matrix(n, a, r_bad, *args) is None
+    e = force_closure_energy(0.05 * n, n, ORIGIN, ForceClosureCfg(), tangent_reference=r_bad)
+    assert torch.isfinite(e.energy).all()

@@ -31,6 +31,7 @@ import torch
 
 from graspsmith.errors import ShapeError
 from graspsmith.rigid.energy.force_closure_cfg import ForceClosureCfg
+from graspsmith.rigid.energy.force_closure_kernels import cone_wrench_matrix
 from graspsmith.rigid.energy.qp import solve_box_lsq
 
 #: Below this norm a normal is treated as missing (the sample is flagged) [-].
@@ -259,11 +260,16 @@ def force_closure_energy(
     zeros = p.new_zeros(B)
     if cfg.variant == "graspqp":
         ref = None if tangent_reference is None else tangent_reference.to(torch.float64)
-        W = _wrenches(
-            friction_cone_edges(n, cfg.mu, cfg.n_cone_edges, cfg.divide_edges_by_k, ref),
-            p - c[:, None, :],
-            cfg.torque_scale,
-        )
+        W = None
+        if ref is not None and p.device.type == "cpu":  # one compiled pass each way
+            W = cone_wrench_matrix(n, p - c[:, None, :], ref, cfg.mu, cfg.n_cone_edges,
+                                   cfg.divide_edges_by_k, cfg.torque_scale, REFERENCE_TANGENT_EPS)
+        if W is None:
+            W = _wrenches(
+                friction_cone_edges(n, cfg.mu, cfg.n_cone_edges, cfg.divide_edges_by_k, ref),
+                p - c[:, None, :],
+                cfg.torque_scale,
+            )
         res = solve_box_lsq(
             W, cfg.lower, cfg.upper, tol_rel=cfg.tol_rel, tol_abs=cfg.tol_abs, max_iter=cfg.max_iter
         )
