@@ -6,6 +6,11 @@ import argparse
 import json
 import sys
 
+#: Batches up to this size run with one torch thread per process unless ``--threads`` is
+#: given. Measured (docs/benchmarks.md): Shadow, batch 32, one process: 11.3 ms / step with
+#: 1 thread vs 14.2 ms with 2 (the same grasps either way).
+SMALL_BATCH = 64
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser("rigid", help="rigid-object grasp synthesis (GraspQP)")
@@ -30,7 +35,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="mala = no adaptive temperature, no resets (ablation)")
     g.add_argument("--energy", default="graspqp", help="force-closure energy: graspqp (ours) | dexgraspnet | tdg (ablations)")
     g.add_argument("--dtype", default="float32", choices=["float32", "float64"])
-    g.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
+    g.add_argument("--threads", type=int, default=None,
+                   help="torch CPU threads in all (split between worker processes); default: 1 "
+                        f"for batches of at most {SMALL_BATCH} grasps (faster: their tensors are "
+                        "too small for intra-op threads), torch's default otherwise")
     g.add_argument("--workers", default="auto",
                    help="batches optimised in parallel processes, or 'auto' (default): one per "
                         "usable CPU core, at most one per batch; threads are split between them "
@@ -73,6 +81,8 @@ def _generate(args: argparse.Namespace) -> int:
         if args.threads < 1:
             raise ConfigError(f"--threads must be >= 1, got {args.threads}")
         torch.set_num_threads(args.threads)
+    elif args.batch_size <= SMALL_BATCH:
+        torch.set_num_threads(1)
     if args.steps < 0:
         raise ConfigError(f"--steps must be >= 0, got {args.steps}")
     workers = _workers(args.workers)
