@@ -185,12 +185,18 @@ def test_numba_backend_certificate_against_scipy_at_any_iteration_cap():
     W = random_wrench_like(16, closure_share=0.0)
     e_star, _ = scipy_exact(W)
     for max_iter in (1, 2, 5):
-        res = solve_box_lsq(W, LO, HI, max_iter=max_iter, backend="numba")
-        ref = solve_box_lsq(W, LO, HI, max_iter=max_iter, backend="torch")
+        # the interior-point iterates alone (no polish) agree with the torch loop
+        res = solve_box_lsq(W, LO, HI, max_iter=max_iter, backend="numba", polish=False)
+        ref = solve_box_lsq(W, LO, HI, max_iter=max_iter, backend="torch", polish=False)
         assert bool((res.value - e_star <= res.gap + 1e-9).all())
         assert bool((res.lower_bound <= e_star + 1e-9).all())
         assert res.iterations.tolist() == ref.iterations.tolist()
         torch.testing.assert_close(res.value, ref.value, rtol=1e-9, atol=1e-12)
+        # with the polish, a problem the capped interior point leaves unconverged is
+        # finished by the active-set method: exact at any cap
+        fin = solve_box_lsq(W, LO, HI, max_iter=max_iter, backend="numba")
+        assert bool(fin.converged.all())
+        torch.testing.assert_close(fin.value, e_star, rtol=1e-9, atol=1e-12)
 
 
 def test_numba_backend_isolates_non_finite_problems_like_torch():
@@ -245,3 +251,23 @@ def test_numba_backend_is_never_worse_than_torch():
 def test_backend_argument_is_validated():
     with pytest.raises(ConfigError):
         solve_box_lsq(torch.zeros(2, 6, 48), backend="jax")
+
+
+def test_bvls_finish_reaches_the_exact_optimum_from_any_start():
+    """The active-set finish of the compiled kernel, from random feasible starts, against
+    scipy's BVLS (also on per-variable bounds and wide matrices of rank < n)."""
+    from graspsmith.rigid.energy.qp_numba import bvls_finish
+
+    rng = np.random.default_rng(5)
+    for k in range(30):
+        n = 48 if k % 3 else 9
+        W = rng.standard_normal((6, n)) / n
+        W[0] += 0.05 * (k % 2)  # half of them with E* > 0
+        lo = 1.0 + 0.5 * rng.random(n)
+        hi = lo + 20.0
+        x = rng.uniform(lo, hi)
+        bvls_finish(W, lo, hi, x, 4 * n)
+        assert bool(((x >= lo) & (x <= hi)).all())
+        ref = lsq_linear(W, np.zeros(6), bounds=(lo, hi), method="bvls", tol=1e-15)
+        e, e_ref = float(np.sum((W @ x) ** 2)), 2 * ref.cost
+        assert abs(e - e_ref) <= 1e-12 * max(e_ref, 1.0), (k, e, e_ref)

@@ -60,9 +60,10 @@ COMPILED_MAX_BATCH = 16384
 
 #: Unconverged compiled-kernel problems whose certified gap is at most this (in units of
 #: ‖Wγ‖²) are not re-solved in torch. Measured on Shadow/mustard-bottle runs: ~1 % of the
-#: steps have one problem that stalls at 60 iterations, nearly all at E* ~ 1e-8..1e-3 with
-#: absolute gaps ~1e-11..1e-10 (relative accuracy there is below float64 resolution); the
-#: torch loop never did better on them and cost ~40 ms per retry.
+#: steps have one problem whose interior point stalls at 60 iterations, nearly all at
+#: E* ~ 1e-8..1e-3 with absolute gaps ~1e-11..1e-10; the torch loop never did better on
+#: them and cost ~40 ms per retry (the kernel's active-set finish now converges all 27 such
+#: problems collected from one run).
 RETRY_MIN_GAP = 1e-9
 
 

@@ -15,7 +15,11 @@ best-iterate rules, and the same active-set polish (minimum-norm least squares o
 variables, kept only where it lowers the certified gap). The polish is also tried early, as
 a crossover, once the certified relative gap falls below ``POLISH_TRY_GAP``: where it
 certifies the optimum the problem stops there (typically 2–3 iterations sooner), so the
-kernel never iterates more than the torch loop. One numerical difference: where M
+kernel never iterates more than the torch loop. A problem that is still not converged after
+the loop and the polish (the interior point stalls on ~1 % of near-degenerate force-closure
+problems) is finished by a bounded-variable least-squares active-set method
+(:func:`bvls_finish`, Stark & Parker 1995) started from the best iterate, kept only if its
+certified gap is smaller. One numerical difference: where M
 is not numerically positive definite (condition ≳ 1e16, nearly singular problems late in
 the iteration), the non-positive pivots' directions are dropped (a modified Cholesky
 factorisation, S. Wright, SIAM J. Optim. 9, 1999), while torch goes on with LAPACK's failed
@@ -292,6 +296,91 @@ def _polish(W, best, lo, hi, value, bound, snap, x_out):  # pragma: no cover - c
 
 
 @numba.njit(**_JIT)
+def bvls_finish(W, lo, hi, x, max_outer):  # pragma: no cover - compiled
+    """Bounded-variable least squares (Stark & Parker 1995) for ``min ‖W x‖²``, from ``x``.
+
+    A primal active-set method: variables are free or held at a bound; the free ones solve
+    the least-squares problem with the others fixed (minimum-norm ``lstsq``), a free variable
+    that would leave the box stops the step there and is held, and the bound variable whose
+    gradient most wants to leave its bound is released, until no such variable remains (the
+    KKT conditions) or ``max_outer`` releases. Used to finish problems the interior point
+    did not converge (started from its best iterate, so typically a few releases); ``x``
+    (n,) must lie in the box and is updated in place.
+    """
+    m, n = W.shape
+    state = np.zeros(n, dtype=np.int64)  # 0 free, -1 at lower, +1 at upper
+    for c in range(n):
+        tiny = 1e-12 * (hi[c] - lo[c])
+        if x[c] <= lo[c] + tiny:
+            state[c], x[c] = -1, lo[c]
+        elif x[c] >= hi[c] - tiny:
+            state[c], x[c] = 1, hi[c]
+    rcond = np.finfo(np.float64).eps * max(m, n)
+    for outer in range(max_outer + 1):
+        if outer > 0:
+            # release the bound variable whose gradient most wants to leave its bound
+            v = W @ x
+            best, t = 0.0, -1
+            for c in range(n):
+                gc = 0.0
+                for i in range(m):
+                    gc += W[i, c] * v[i]  # gradient of ½‖Wx‖²
+                want = -gc if state[c] == -1 else (gc if state[c] == 1 else 0.0)
+                if want > best:
+                    best, t = want, c
+            if t < 0:
+                return  # KKT point
+            state[t] = 0
+        for _ in range(n + 1):  # free-set least squares, stepping back into the box
+            nf = 0
+            for c in range(n):
+                if state[c] == 0:
+                    nf += 1
+            if nf == 0:
+                break
+            WF = np.empty((m, nf))
+            r = np.zeros(m)
+            k = 0
+            for c in range(n):
+                if state[c] == 0:
+                    WF[:, k] = W[:, c]
+                    k += 1
+                else:
+                    for i in range(m):
+                        r[i] -= W[i, c] * x[c]
+            z = np.linalg.lstsq(WF, r, rcond=rcond)[0]
+            alpha, hit = 1.0, -1
+            k = 0
+            for c in range(n):
+                if state[c] == 0:
+                    d = z[k] - x[c]
+                    if z[k] < lo[c] and d < 0:
+                        a = (lo[c] - x[c]) / d
+                        if a < alpha:
+                            alpha, hit = a, c
+                    elif z[k] > hi[c] and d > 0:
+                        a = (hi[c] - x[c]) / d
+                        if a < alpha:
+                            alpha, hit = a, c
+                    k += 1
+            k = 0
+            for c in range(n):
+                if state[c] == 0:
+                    x[c] = min(max(x[c] + alpha * (z[k] - x[c]), lo[c]), hi[c])
+                    k += 1
+            if hit < 0:
+                break
+            for c in range(n):  # hold the variables the step brought to a bound
+                if state[c] == 0:
+                    tiny = 1e-12 * (hi[c] - lo[c])
+                    if c == hit or x[c] <= lo[c] + tiny or x[c] >= hi[c] - tiny:
+                        if x[c] - lo[c] <= hi[c] - x[c]:
+                            state[c], x[c] = -1, lo[c]
+                        else:
+                            state[c], x[c] = 1, hi[c]
+
+
+@numba.njit(**_JIT)
 def _solve_one(W, lo, hi, tol_rel, tol_abs, max_iter, stb, refine, refine_predictor, polish,
                snap, x_out):  # pragma: no cover - compiled
     """Interior point (+ polish) for one problem; returns (value, bound, kkt, iterations)."""
@@ -349,6 +438,15 @@ def _solve_one(W, lo, hi, tol_rel, tol_abs, max_iter, stb, refine, refine_predic
         pass
     elif polish:
         bv, bb = _polish(W, best, lo, hi, bv, bb, snap, x_out)
+        if not bv - bb <= tol_abs + tol_rel * bv:
+            # not converged: finish with an active-set method from the best iterate; kept
+            # only if its certified gap is smaller
+            xf = x_out.copy()
+            bvls_finish(W, lo, hi, xf, 4 * n)
+            vf, bf = _certificate(W, xf, lo, hi, g)
+            if np.isfinite(vf) and np.isfinite(bf) and vf - bf < bv - bb:
+                x_out[:] = xf
+                bv, bb = vf, bf
     else:
         for c in range(n):
             x_out[c] = min(max(best[0, c], lo[c]), hi[c])
