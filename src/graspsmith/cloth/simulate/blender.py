@@ -16,7 +16,6 @@ is not the flat rest shape, the flat shape is a shape key (value 0) used as the 
 
 from __future__ import annotations
 
-import logging
 import math
 import time
 from typing import Any
@@ -26,18 +25,19 @@ import numpy as np
 from graspsmith.cloth.assets import mesh_edges
 from graspsmith.cloth.simulate.engine import (
     check_finite_state,
+    crumple_info,
     crumple_start,
-    fail_reason,
+    guarded_stretch,
+    hang_info,
     hang_start,
     plan_stretch,
     rng_for,
+    state_physics,
     validate_pins,
 )
 from graspsmith.cloth.simulate.params import ClothPhysics, CrumpleParams
 from graspsmith.cloth.types import ClothAsset, ClothState, StretchResult
-from graspsmith.errors import DependencyMissingError, GraspsmithError, SimulationError
-
-log = logging.getLogger(__name__)
+from graspsmith.errors import DependencyMissingError, SimulationError
 
 #: Check for divergence / stillness every this many frames.
 _CHECK_EVERY = 4
@@ -233,24 +233,17 @@ class BlenderEngine:
 
     def crumple(self, asset: ClothAsset, params: CrumpleParams, seed: int) -> ClothState:
         """See :meth:`graspsmith.cloth.simulate.engine.ClothEngine.crumple`."""
-        rng = rng_for(seed)
-        st = crumple_start(asset, params, rng)
-        v0, vid, target, phys = st["vertices"], st["picked_vertex"], st["lift_target"], st["physics"]
-        t_lift = max(0.2, float(np.linalg.norm(target - v0[vid])) / params.lift_speed)
-        t_rel = t_lift + params.hold_time
-        end = t_rel + params.settle_time
+        st = crumple_start(asset, params, rng_for(seed))
+        v0, vid, target = st["vertices"], st["picked_vertex"], st["lift_target"]
+        t_rel = st["release_time"]
         t0 = time.perf_counter()
-        sc = _Scene(self.bpy, asset, v0, phys, end, rest_is_start=True)
-        sc.add_gripper(np.array([vid]), np.array([0.0, t_lift]), np.stack([np.zeros(3), target - v0[vid]]))
+        sc = _Scene(self.bpy, asset, v0, st["physics"], t_rel + params.settle_time, rest_is_start=True)
+        sc.add_gripper(np.array([vid]), np.array([0.0, st["lift_time"]]),
+                       np.stack([np.zeros(3), target - v0[vid]]))
         sc.add_release(t_rel)
         sc.add_cloth()
         v, t_sim = sc.run(mesh_edges(asset.faces), still_after=t_rel + 0.5, still_speed=params.still_speed)
-        info = {
-            "engine": self.version(), "state": "crumpled", "seed": int(seed),
-            "physics": phys.to_dict(), "crumple_params": params.to_dict(),
-            "picked_vertex": vid, "lift_height": float(target[2]), "lift_target": target.tolist(),
-            "yaw": st["yaw"], "sim_time": t_sim, "wall_time": time.perf_counter() - t0,
-        }
+        info = crumple_info(self.version(), st, params, seed, t_sim, time.perf_counter() - t0)
         return ClothState(asset=asset, vertices=v, info=info)
 
     def hang(self, asset: ClothAsset, vertex_id: int, height: float, seed: int,
@@ -264,11 +257,7 @@ class BlenderEngine:
         sc.add_gripper(np.array([int(vertex_id)]), np.array([0.0]), np.zeros((1, 3)))
         sc.add_cloth()
         v, t_sim = sc.run(mesh_edges(asset.faces), still_after=1.0)
-        info = {
-            "engine": self.version(), "state": "hanging", "seed": int(seed),
-            "physics": phys.to_dict(), "held_vertex": int(vertex_id), "height": float(height),
-            "sim_time": t_sim, "wall_time": time.perf_counter() - t0,
-        }
+        info = hang_info(self.version(), phys, vertex_id, height, seed, t_sim, time.perf_counter() - t0)
         return ClothState(asset=asset, vertices=v, info=info)
 
     def grasp_lift_stretch(
@@ -283,26 +272,17 @@ class BlenderEngine:
         """
         ids, grip = validate_pins(state, pins, grip_positions)
         plan = plan_stretch(state, ids, grip, lift_height, stretch_width, settle_time, max_tension_strain)
-        phys = ClothPhysics(**state.info["physics"]) if "physics" in state.info else ClothPhysics()
-        asset = state.asset
-        try:
-            sc = _Scene(self.bpy, asset, np.asarray(state.vertices, np.float64), phys,
-                        plan.end_time, rest_is_start=False)
+
+        def simulate() -> tuple[np.ndarray, np.ndarray]:
+            sc = _Scene(self.bpy, state.asset, np.asarray(state.vertices, np.float64),
+                        state_physics(state), plan.end_time, rest_is_start=False)
             for k in range(2):
                 sc.add_gripper(ids[k], plan.times, plan.waypoints[:, k] - plan.waypoints[0, k])
             sc.add_cloth()
-            v, _ = sc.run(mesh_edges(asset.faces))
-            g = plan.waypoints[-1].copy()
-        except SimulationError as exc:
-            return StretchResult(vertices=np.full_like(state.vertices, np.nan), ok=False,
-                                 reason=fail_reason(exc), gripper_positions=None)
-        except GraspsmithError:
-            raise
-        except Exception as exc:  # a Blender-side failure must not break a batch
-            log.warning("blender grasp_lift_stretch failed: %s", exc)
-            return StretchResult(vertices=np.full_like(state.vertices, np.nan), ok=False,
-                                 reason=fail_reason(exc), gripper_positions=None)
-        return StretchResult(vertices=v, ok=True, reason="", gripper_positions=g)
+            v, _ = sc.run(mesh_edges(state.asset.faces))
+            return v, plan.waypoints[-1].copy()
+
+        return guarded_stretch(state, self.name, simulate)
 
 
 __all__ = ["BlenderEngine", "import_bpy", "spawn_safe_sys_path"]

@@ -15,7 +15,9 @@ World frame: z up, table top at z = 0 (collision on). Units: m, s, kg.
 
 from __future__ import annotations
 
+import logging
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -26,7 +28,9 @@ from scipy.sparse.csgraph import dijkstra
 from graspsmith.cloth.assets import mesh_edges
 from graspsmith.cloth.simulate.params import ClothPhysics, CrumpleParams
 from graspsmith.cloth.types import ClothAsset, ClothState, StretchResult
-from graspsmith.errors import ConfigError, ShapeError, SimulationError
+from graspsmith.errors import ConfigError, GraspsmithError, ShapeError, SimulationError
+
+log = logging.getLogger(__name__)
 
 ENGINES = ("blender", "mujoco")
 #: Explosion limits: any coordinate beyond this [m], any edge longer than this x rest.
@@ -248,7 +252,9 @@ def crumple_start(asset: ClothAsset, params: CrumpleParams, rng: np.random.Gener
 
     Returns:
         dict with ``vertices`` (V, 3) start positions [m] (flat, z = 1 mm above the table),
-        ``picked_vertex`` int, ``lift_target`` (3,) [m], ``yaw`` [rad], ``physics``.
+        ``picked_vertex`` int, ``lift_target`` (3,) [m], ``yaw`` [rad], ``physics``, and the
+        schedule: ``lift_time`` (the lift ends, at ``params.lift_speed``, at least 0.2 s) and
+        ``release_time`` (after ``params.hold_time``) [s].
     """
     yaw = float(rng.uniform(0.0, 2.0 * np.pi))
     c, s = np.cos(yaw), np.sin(yaw)
@@ -261,8 +267,63 @@ def crumple_start(asset: ClothAsset, params: CrumpleParams, rng: np.random.Gener
     ang = rng.uniform(0, 2 * np.pi)
     drift = params.max_drift * np.sqrt(rng.uniform()) * np.array([np.cos(ang), np.sin(ang)])
     target = np.array([v[vid, 0] + drift[0], v[vid, 1] + drift[1], h])
+    t_lift = max(0.2, float(np.linalg.norm(target - v[vid])) / params.lift_speed)
     return {"vertices": v, "picked_vertex": vid, "lift_target": target, "yaw": yaw,
-            "physics": params.sample_physics(rng)}
+            "physics": params.sample_physics(rng), "lift_time": t_lift,
+            "release_time": t_lift + params.hold_time}
+
+
+def crumple_info(engine: str, start: dict, params: CrumpleParams, seed: int, sim_time: float,
+                 wall_time: float) -> dict:
+    """``ClothState.info`` of a crumpled state (``start`` from :func:`crumple_start`)."""
+    target = start["lift_target"]
+    return {
+        "engine": engine, "state": "crumpled", "seed": int(seed),
+        "physics": start["physics"].to_dict(), "crumple_params": params.to_dict(),
+        "picked_vertex": start["picked_vertex"], "lift_height": float(target[2]),
+        "lift_target": target.tolist(), "yaw": start["yaw"], "sim_time": sim_time,
+        "wall_time": wall_time,
+    }
+
+
+def hang_info(engine: str, physics: ClothPhysics, vertex_id: int, height: float, seed: int,
+              sim_time: float, wall_time: float) -> dict:
+    """``ClothState.info`` of a hanging state."""
+    return {
+        "engine": engine, "state": "hanging", "seed": int(seed), "physics": physics.to_dict(),
+        "held_vertex": int(vertex_id), "height": float(height), "sim_time": sim_time,
+        "wall_time": wall_time,
+    }
+
+
+def state_physics(state: ClothState) -> ClothPhysics:
+    """The cloth material a state was simulated with (``info["physics"]``), else the default."""
+    return ClothPhysics(**state.info["physics"]) if "physics" in state.info else ClothPhysics()
+
+
+def guarded_stretch(state: ClothState, engine: str,
+                    simulate: Callable[[], tuple[np.ndarray, np.ndarray]]) -> StretchResult:
+    """Run a backend's lift-and-stretch ``simulate() -> (vertices, final gripper positions)``.
+
+    A diverging simulation (:class:`SimulationError`) or a simulator-side failure returns
+    ``ok=False`` with its reason, so one bad trial never breaks a batch; our own errors
+    (bad input) propagate.
+    """
+    try:
+        v, grip = simulate()
+    except SimulationError as exc:
+        return _failed_stretch(state, exc)
+    except GraspsmithError:
+        raise
+    except Exception as exc:  # a simulator-side failure must not break a batch
+        log.warning("%s grasp_lift_stretch failed: %s", engine, exc)
+        return _failed_stretch(state, exc)
+    return StretchResult(vertices=v, ok=True, reason="", gripper_positions=grip)
+
+
+def _failed_stretch(state: ClothState, exc: BaseException) -> StretchResult:
+    return StretchResult(vertices=np.full_like(state.vertices, np.nan), ok=False,
+                         reason=fail_reason(exc), gripper_positions=None)
 
 
 def hang_start(asset: ClothAsset, vertex_id: int, height: float, rng: np.random.Generator,
@@ -322,12 +383,16 @@ __all__ = [
     "SimulationError",
     "StretchPlan",
     "check_finite_state",
+    "crumple_info",
     "crumple_start",
     "fail_reason",
+    "guarded_stretch",
+    "hang_info",
     "hang_start",
     "get_engine",
     "plan_stretch",
     "rest_geodesic",
+    "state_physics",
     "rng_for",
     "validate_pins",
 ]

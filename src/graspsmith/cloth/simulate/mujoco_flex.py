@@ -24,16 +24,19 @@ import numpy as np
 from graspsmith.cloth.assets import mesh_edges
 from graspsmith.cloth.simulate.engine import (
     check_finite_state,
+    crumple_info,
     crumple_start,
-    fail_reason,
+    guarded_stretch,
+    hang_info,
     hang_start,
     plan_stretch,
     rng_for,
+    state_physics,
     validate_pins,
 )
 from graspsmith.cloth.simulate.params import ClothPhysics, CrumpleParams
 from graspsmith.cloth.types import ClothAsset, ClothState, StretchResult
-from graspsmith.errors import DependencyMissingError, GraspsmithError, SimulationError
+from graspsmith.errors import DependencyMissingError, SimulationError
 
 TIMESTEP = 0.002  # [s]
 AREAL_DENSITY = 0.3  # [kg/m^2], a terry towel
@@ -172,22 +175,15 @@ class MujocoFlexEngine:
 
     def crumple(self, asset: ClothAsset, params: CrumpleParams, seed: int) -> ClothState:
         """See :meth:`graspsmith.cloth.simulate.engine.ClothEngine.crumple`."""
-        rng = rng_for(seed)
-        st = crumple_start(asset, params, rng)
-        v0, vid, target, phys = st["vertices"], st["picked_vertex"], st["lift_target"], st["physics"]
-        t_lift = max(0.2, float(np.linalg.norm(target - v0[vid])) / params.lift_speed)
-        t_rel = t_lift + params.hold_time
+        st = crumple_start(asset, params, rng_for(seed))
+        v0, vid, target = st["vertices"], st["picked_vertex"], st["lift_target"]
+        t_rel = st["release_time"]
         t0 = time.perf_counter()
-        sc = _Scene(self.mj, asset, v0, phys, [(np.array([vid]), v0[vid])])
-        at = _piecewise(np.array([0.0, t_lift]), np.stack([v0[vid][None], target[None]]))
+        sc = _Scene(self.mj, asset, v0, st["physics"], [(np.array([vid]), v0[vid])])
+        at = _piecewise(np.array([0.0, st["lift_time"]]), np.stack([v0[vid][None], target[None]]))
         v, t_sim = sc.run(t_rel + params.settle_time, mocap_at=at, release_at=t_rel,
                           still_after=t_rel + 0.5, still_speed=params.still_speed)
-        info = {
-            "engine": self.version(), "state": "crumpled", "seed": int(seed),
-            "physics": phys.to_dict(), "crumple_params": params.to_dict(),
-            "picked_vertex": vid, "lift_height": float(target[2]), "lift_target": target.tolist(),
-            "yaw": st["yaw"], "sim_time": t_sim, "wall_time": time.perf_counter() - t0,
-        }
+        info = crumple_info(self.version(), st, params, seed, t_sim, time.perf_counter() - t0)
         return ClothState(asset=asset, vertices=v, info=info)
 
     def hang(self, asset: ClothAsset, vertex_id: int, height: float, seed: int,
@@ -199,11 +195,7 @@ class MujocoFlexEngine:
         t0 = time.perf_counter()
         sc = _Scene(self.mj, asset, v0, phys, [(np.array([int(vertex_id)]), v0[int(vertex_id)])])
         v, t_sim = sc.run(settle_time, still_after=1.0)
-        info = {
-            "engine": self.version(), "state": "hanging", "seed": int(seed),
-            "physics": phys.to_dict(), "held_vertex": int(vertex_id), "height": float(height),
-            "sim_time": t_sim, "wall_time": time.perf_counter() - t0,
-        }
+        info = hang_info(self.version(), phys, vertex_id, height, seed, t_sim, time.perf_counter() - t0)
         return ClothState(asset=asset, vertices=v, info=info)
 
     def grasp_lift_stretch(
@@ -214,20 +206,14 @@ class MujocoFlexEngine:
         """See :meth:`graspsmith.cloth.simulate.engine.ClothEngine.grasp_lift_stretch`."""
         ids, grip = validate_pins(state, pins, grip_positions)
         plan = plan_stretch(state, ids, grip, lift_height, stretch_width, settle_time, max_tension_strain)
-        phys = ClothPhysics(**state.info["physics"]) if "physics" in state.info else ClothPhysics()
-        try:
-            sc = _Scene(self.mj, state.asset, np.asarray(state.vertices, np.float64), phys,
-                        [(ids[0], grip[0]), (ids[1], grip[1])])
+
+        def simulate() -> tuple[np.ndarray, np.ndarray]:
+            sc = _Scene(self.mj, state.asset, np.asarray(state.vertices, np.float64),
+                        state_physics(state), [(ids[0], grip[0]), (ids[1], grip[1])])
             v, _ = sc.run(plan.end_time, mocap_at=_piecewise(plan.times, plan.waypoints))
-        except SimulationError as exc:
-            return StretchResult(vertices=np.full_like(state.vertices, np.nan), ok=False,
-                                 reason=fail_reason(exc), gripper_positions=None)
-        except GraspsmithError:
-            raise
-        except Exception as exc:  # a simulator-side failure must not break a batch
-            return StretchResult(vertices=np.full_like(state.vertices, np.nan), ok=False,
-                                 reason=fail_reason(exc), gripper_positions=None)
-        return StretchResult(vertices=v, ok=True, reason="", gripper_positions=plan.waypoints[-1].copy())
+            return v, plan.waypoints[-1].copy()
+
+        return guarded_stretch(state, self.name, simulate)
 
 
 __all__ = ["MujocoFlexEngine", "import_mujoco"]
