@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 
 from graspsmith.errors import ConfigError
@@ -37,3 +38,9 @@ class TensorCfg:
     def tensor(self, data) -> torch.Tensor:
         """``torch.as_tensor(data)`` on this device and dtype."""
         return torch.as_tensor(data, **self.kw)
+
+
+def kernel_array(t: torch.Tensor) -> np.ndarray:
+    """``t`` (a CPU tensor) as a detached, C-contiguous float64 NumPy array: the input form
+    of the compiled (Numba) kernels. No copy when ``t`` already is one."""
+    return np.ascontiguousarray(t.detach().to(torch.float64).numpy())

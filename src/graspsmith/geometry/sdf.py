@@ -44,6 +44,7 @@ from graspsmith.errors import (
 )
 from graspsmith.geometry.grid_kernels import trilinear_with_gradient
 from graspsmith.geometry.sdf_kernels import closest_features
+from graspsmith.tensor_cfg import kernel_array
 
 _log = logging.getLogger(__name__)
 
@@ -581,8 +582,8 @@ class MeshSdf:
         m = p.shape[0]
         arrays = (np.empty(m), np.empty((m, 3)), np.empty((m, 3)), np.empty((m, 3)), np.empty((m, 3, 3)))
         closest_features(
-            np.ascontiguousarray(p.to(torch.float64).numpy()), np.ascontiguousarray(face.numpy()),
-            np.ascontiguousarray(wsign.to(torch.float64).numpy()), self.vertices, self.faces,
+            kernel_array(p), np.ascontiguousarray(face.numpy()), kernel_array(wsign),
+            self.vertices, self.faces,
             self.face_normals, self.vertex_normals, self.edge_neighbours, self.watertight,
             self.sign_band, *arrays,
         )
@@ -782,7 +783,7 @@ class _GridSdfFn(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, points: torch.Tensor, grid: SdfGrid) -> torch.Tensor:  # type: ignore[override]
-        p = np.ascontiguousarray(points.detach().to(torch.float64).numpy())
+        p = kernel_array(points)
         value = np.empty(p.shape[0])
         grad = np.empty_like(p)
         trilinear_with_gradient(grid.values, grid.origin, float(grid.voxel), p, value, grad)

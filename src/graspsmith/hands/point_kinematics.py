@@ -29,6 +29,7 @@ import torch
 
 from graspsmith.errors import ShapeError
 from graspsmith.hands.kinematics import KinematicTree
+from graspsmith.tensor_cfg import kernel_array
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")
 
@@ -231,14 +232,10 @@ class LinkVectorKinematics:
         return out
 
 
-def _f64(t: torch.Tensor) -> np.ndarray:
-    return np.ascontiguousarray(t.detach().to(torch.float64).numpy())
-
-
 class _LinkVectorsFn(torch.autograd.Function):
     @staticmethod
     def forward(ctx, translation, rotation, joints, kin: LinkVectorKinematics):  # type: ignore[override]
-        t, R, q = _f64(translation), _f64(rotation), _f64(joints)
+        t, R, q = kernel_array(translation), kernel_array(rotation), kernel_array(joints)
         parent, R0, p0, slot_j, axis, anchor, is_slide, ref = kin._tree
         links, local, is_point = kin._rows
         B = t.shape[0]
@@ -260,7 +257,7 @@ class _LinkVectorsFn(torch.autograd.Function):
         links, _, is_point = kin._rows
         B = t.shape[0]
         gt, gR, gq = np.empty((B, 3)), np.empty((B, 3, 3)), np.empty((B, kin.tree.n_joints))
-        _backward(_f64(grad), out, omega, origin, t, R, parent, slot_j, is_slide, links,
+        _backward(kernel_array(grad), out, omega, origin, t, R, parent, slot_j, is_slide, links,
                   is_point, gt, gR, gq)
         dt, dR, dq = ctx.dtypes
         return torch.from_numpy(gt).to(dt), torch.from_numpy(gR).to(dR), torch.from_numpy(gq).to(dq), None

@@ -21,6 +21,8 @@ import numba
 import numpy as np
 import torch
 
+from graspsmith.tensor_cfg import kernel_array
+
 _JIT = dict(cache=True, nogil=True, error_model="numpy")
 
 
@@ -124,15 +126,12 @@ def _backward(G, n, a, r, t1, t2, qn, mu, beta, inv, s, cs, sn, gn, ga, gr):  # 
             ga[b, c, 0], ga[b, c, 1], ga[b, c, 2] = gax, gay, gaz
 
 
-def _np(t: torch.Tensor) -> np.ndarray:
-    return np.ascontiguousarray(t.detach().to(torch.float64).numpy())
-
-
 class _ConeWrenchFn(torch.autograd.Function):
     @staticmethod
-    def forward(ctx, normals, arms, reference, consts, frames):  # type: ignore[override]
-        n, a, r = _np(normals), _np(arms), _np(reference)
-        t1, t2, qn = frames
+    def forward(ctx, normals, arms, reference, consts, arrays):  # type: ignore[override]
+        # n, r and the frames were computed from normals / reference by cone_wrench_matrix
+        n, r, t1, t2, qn = arrays
+        a = kernel_array(arms)
         mu, beta, inv, s, cs, sn = consts
         B, C, _ = n.shape
         W = np.empty((B, 6, C * cs.shape[0]))
@@ -146,7 +145,7 @@ class _ConeWrenchFn(torch.autograd.Function):
         n, a, r, t1, t2, qn = ctx.arrays
         mu, beta, inv, s, cs, sn = ctx.consts
         gn, ga, gr = np.empty_like(n), np.empty_like(a), np.empty_like(r)
-        _backward(_np(grad_W), n, a, r, t1, t2, qn, mu, beta, inv, s, cs, sn, gn, ga, gr)
+        _backward(kernel_array(grad_W), n, a, r, t1, t2, qn, mu, beta, inv, s, cs, sn, gn, ga, gr)
         dt = grad_W.dtype
         return (torch.from_numpy(gn).to(dt), torch.from_numpy(ga).to(dt),
                 torch.from_numpy(gr).to(dt), None, None)
@@ -158,7 +157,7 @@ def cone_wrench_matrix(normals: torch.Tensor, arms: torch.Tensor, reference: tor
     """The ``graspqp`` wrench matrix W (B, 6, C·K) from unit normals, arms and tangent
     references (all (B, C, 3), CPU), differentiable w.r.t. all three; None if some reference
     is within ``reference_eps`` (relative) of parallel to its normal (use the torch path)."""
-    n, r = _np(normals), _np(reference)
+    n, r = kernel_array(normals), kernel_array(reference)
     B, C, _ = n.shape
     t1, t2, qn = np.empty((B, C, 3)), np.empty((B, C, 3)), np.empty((B, C))
     if not _frames(n, r, float(reference_eps), t1, t2, qn):
@@ -166,7 +165,7 @@ def cone_wrench_matrix(normals: torch.Tensor, arms: torch.Tensor, reference: tor
     ang = np.arange(n_edges) * (2 * math.pi / n_edges)
     consts = (float(mu), math.sqrt(1.0 - mu * mu), 1.0 / n_edges if divide_by_k else 1.0,
               float(torque_scale), np.cos(ang), np.sin(ang))
-    out = _ConeWrenchFn.apply(normals, arms, reference, consts, (t1, t2, qn))
+    out = _ConeWrenchFn.apply(normals, arms, reference, consts, (n, r, t1, t2, qn))
     assert isinstance(out, torch.Tensor)
     return out
 

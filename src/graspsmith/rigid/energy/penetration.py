@@ -8,6 +8,7 @@ import torch
 from graspsmith.errors import ShapeError
 from graspsmith.geometry.point_clusters import PointClusters
 from graspsmith.rigid.energy.penetration_kernels import deepest_sphere_hits, overlapping_pairs
+from graspsmith.tensor_cfg import kernel_array
 
 #: Relative margin (of |p|^2 + |c|^2) on the expanded squared distance when preselecting
 #: object points that may lie in a sphere; far above float32 round-off of the expansion.
@@ -56,17 +57,13 @@ def object_in_hand_energy(
                 torch.from_numpy(a)
                 for a in deepest_sphere_hits(
                     clusters.points, clusters.offsets, clusters.centers, clusters.radii,
-                    _f64(sphere_centers), _f64(sphere_radii),
+                    kernel_array(sphere_centers), kernel_array(sphere_radii),
                 )
             )
         else:
             b, p, s = _deepest_hits_dense(object_points, sphere_centers.detach(), sphere_radii)
     depth = sphere_radii[s] - (object_points[p] - sphere_centers[b, s]).norm(dim=-1)
     return sphere_centers.new_zeros(B).index_add(0, b, depth)
-
-
-def _f64(t: torch.Tensor) -> np.ndarray:
-    return np.ascontiguousarray(t.detach().to(torch.float64).numpy())
 
 
 def _deepest_hits_dense(object_points, c, radii):
@@ -120,7 +117,7 @@ def self_penetration_energy(
             b, si, sj = (
                 torch.from_numpy(a)
                 for a in overlapping_pairs(
-                    _f64(sphere_centers), _f64(sphere_radii), np.ascontiguousarray(pairs.numpy())
+                    kernel_array(sphere_centers), kernel_array(sphere_radii), np.ascontiguousarray(pairs.numpy())
                 )
             )
         else:
