@@ -58,15 +58,6 @@ POLISH_SNAP = 1e-3
 COMPILED_MAX_BATCH = 16384
 
 
-#: Unconverged compiled-kernel problems whose certified gap is at most this (in units of
-#: ‖Wγ‖²) are not re-solved in torch. Measured on Shadow/mustard-bottle runs: ~1 % of the
-#: steps have one problem whose interior point stalls at 60 iterations, nearly all at
-#: E* ~ 1e-8..1e-3 with absolute gaps ~1e-11..1e-10; the torch loop never did better on
-#: them and cost ~40 ms per retry (the kernel's active-set finish now converges all 27 such
-#: problems collected from one run).
-RETRY_MIN_GAP = 1e-9
-
-
 @dataclass(frozen=True)
 class BoxLsqResult:
     """Solution and optimality certificate of a batch of bounded least-squares problems.
@@ -191,10 +182,10 @@ def solve_box_lsq(
     if compiled:
         # The kernel differs from the torch loop by round-off only, but on a nearly
         # singular problem round-off decides whether (and when) the interior point
-        # converges. Problems that did not converge, with a certified gap above
-        # RETRY_MIN_GAP, are solved again in torch; the result with the smaller certified
-        # gap is kept, so the compiled path is never worse there.
-        retry = (res.finite & ~res.converged & (res.gap > RETRY_MIN_GAP)).nonzero().squeeze(-1)
+        # converges. Problems the kernel (with its active-set finish) did not converge are
+        # solved again in torch; the result with the smaller certified gap is kept, so the
+        # compiled path is never worse.
+        retry = (res.finite & ~res.converged).nonzero().squeeze(-1)
         if retry.numel():
             again = _solve(W[retry], lo[retry], hi[retry], compiled=False, **opts)
             take = again.gap < res.gap[retry]

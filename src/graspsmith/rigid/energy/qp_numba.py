@@ -24,9 +24,9 @@ is not numerically positive definite (condition ≳ 1e16, nearly singular proble
 the iteration), the non-positive pivots' directions are dropped (a modified Cholesky
 factorisation, S. Wright, SIAM J. Optim. 9, 1999), while torch goes on with LAPACK's failed
 factor. Either way a step is accepted only if it stays interior and finite, and the
-certificate is evaluated independently; ``solve_box_lsq`` re-solves in torch the problems
-this kernel does not converge (those with a certified gap above ``qp.RETRY_MIN_GAP``).
-Elsewhere the two agree to float64 round-off.
+certificate is evaluated independently; ``solve_box_lsq`` re-solves in torch any problem
+this kernel does not converge (none in 6000 MALA* steps on Shadow and Allegro since the
+active-set finish). Elsewhere the two agree to float64 round-off.
 
 The functions are compiled on first use and cached on disk (``cache=True``).
 """
