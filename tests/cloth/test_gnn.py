@@ -285,10 +285,33 @@ def test_sparse_mean_aggregation_equals_edge_index_message_passing(mode):
         g = mesh_graph(st.vertices, st.asset.faces)
     else:
         g = cloud_graph(_noisy_cloud(), None, (0.0, -0.6, 1.2), k_graph=8, max_nodes=2048)
-    net = build_network(GNNCfg()).eval()
+    from graspsmith.cloth.estimate.graph import N_FEATURES_BY_MODE
+
+    net = build_network(GNNCfg(n_features=N_FEATURES_BY_MODE[mode])).eval()
     x = torch.from_numpy(g.features)
     with torch.inference_mode():
         ref = net(x, torch.from_numpy(g.edge_index))
         got = net(x, mean_adjacency(g.edge_index, len(x)))
     for a, b in zip(got, ref, strict=True):
         torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-6)
+
+
+def test_point_cloud_model_screens_on_the_camera_view(tiny_model, tmp_path):
+    from dataclasses import replace
+
+    from graspsmith.cloth.estimate.free_space import DepthView, camera_screen
+    from graspsmith.cloth.evaluate.gripper import ParallelJawGripper
+    from graspsmith.errors import ConfigError
+
+    _, _, _, cfg, samples = tiny_model
+    res = train("mem", tmp_path / "pc", replace(cfg, input_mode="pointcloud", epochs=3, max_nodes=600),
+                samples=(samples, []))
+    est = load_model(res.model)
+    assert est.meta["model_cfg"]["n_features"] == 11
+    s = samples[1]
+    grip = ParallelJawGripper()
+    g = predict_grasps(est, state=s.state, point_cloud=s.point_cloud, screen_gripper=grip)
+    view = DepthView.from_cloud(s.point_cloud)
+    assert [camera_screen(view, p, grip) for p in g.poses] == ["", ""]
+    with pytest.raises(ConfigError, match="adjacent pairing"):
+        predict_grasps(est, state=s.state, point_cloud=s.point_cloud, pair="adjacent")

@@ -295,3 +295,35 @@ def test_damaged_sample_is_simulated_again(tmp_path, caplog):
     np.testing.assert_array_equal(read_sample(p, require_checksum=True).state.vertices, ref)
     (out / "sample_000000.h5.sha256").unlink()  # unverifiable: never counted as done
     assert run_batch(cfg, out, num=2, workers=0, progress=False).computed == [0]
+
+
+def test_hold_setting_is_validated_and_only_fingerprinted_when_set():
+    assert "hold" not in SimBatchCfg(state="hanging").to_dict()  # old batches keep resuming
+    assert SimBatchCfg(state="hanging", hold="key").to_dict()["hold"] == "key"
+    assert SimBatchCfg.from_dict(SimBatchCfg(state="hanging", hold="lowest").to_dict()).hold == "lowest"
+    with pytest.raises(ConfigError, match="hanging"):
+        SimBatchCfg(hold="key")
+    with pytest.raises(ConfigError, match="hold"):
+        SimBatchCfg(state="hanging", hold="corner")
+
+
+@pytest.mark.cloth
+def test_hanging_by_a_key_vertex_and_by_the_lowest_point(tmp_path):
+    pytest.importorskip("bpy")
+    from graspsmith.cloth.sample_format import read_sample
+
+    for hold in ("key", "lowest"):
+        cfg = _tiny_cfg(seed=3, state="hanging", hold=hold)
+        r = run_batch(cfg, tmp_path / hold, num=2, workers=0, progress=False)
+        assert r.computed == [0, 1], r
+        for f in sorted((tmp_path / hold).glob("sample_*.h5")):
+            st = read_sample(f).state
+            held = int(st.info["held_vertex"])
+            assert st.info["hold"] == hold
+            np.testing.assert_allclose(st.vertices[held], [0.0, 0.0, cfg.hang_height], atol=0.02)
+            rest = st.asset.rest_vertices
+            if hold == "key":  # a towel corner
+                assert np.abs(rest[held, :2]).min() > 0.34, rest[held]
+            else:  # the lowest point hangs far from the first held vertex
+                first = int(st.info["first_held_vertex"])
+                assert np.linalg.norm(rest[held] - rest[first]) > 0.3, (held, first)

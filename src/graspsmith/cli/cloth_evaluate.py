@@ -23,8 +23,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="pca: surface-variation threshold (thesis: 0.16, 0.20, 0.24, 0.28)")
     p.add_argument("--model", default=None, help="gnn: model file (cloth train --out DIR/model.pt)")
     p.add_argument("--screen", action="store_true",
-                   help="gnn (mesh models): collision-aware choice among the best nodes on the "
-                        "model's input mesh (a variant; the plain estimator is the default)")
+                   help="gnn: collision-aware choice among the best nodes on the model's own "
+                        "input (mesh models: the grasp checker on the mesh; point-cloud models: "
+                        "free space seen by the camera); a variant, the plain estimator is the "
+                        "default")
     p.add_argument("--pair", choices=("separation", "adjacent"), default="separation",
                    help="gnn (mesh models): pair the two grasps by horizontal separation, or "
                         "prefer two corners sharing a towel edge (distance along the mesh)")

@@ -20,6 +20,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, default=1, help="parallel worker processes (0: in-process)")
     p.add_argument("--resolution", type=int, default=30, help="vertices along a 0.7 m side")
     p.add_argument("--hang-height", type=float, default=1.0, help="held vertex height [m]")
+    p.add_argument("--hold", choices=("uniform", "key", "lowest"), default="uniform",
+                   help="hanging: the held vertex - any vertex, a key cluster's key vertex "
+                        "(towel corner; T-shirt shoulder, hem corner, sleeve), or the lowest "
+                        "point of the cloth hung by a uniform vertex (regrasp)")
     p.add_argument("--depth-noise", type=float, default=0.002, help="depth noise std [m]")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
@@ -33,7 +37,7 @@ def _run(args: argparse.Namespace) -> int:
 
     cfg = SimBatchCfg(
         cloth_type=args.cloth, seed=args.seed, state=args.state, engine=args.engine,
-        resolution=args.resolution, hang_height=args.hang_height,
+        resolution=args.resolution, hang_height=args.hang_height, hold=args.hold,
         camera=DepthCamera(depth_noise_std=args.depth_noise),
     )
     res = run_batch(cfg, args.out, args.num, workers=args.workers, progress=not args.no_progress)

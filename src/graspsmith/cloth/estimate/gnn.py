@@ -1,6 +1,7 @@
 """GraphSAGE grasp estimator (thesis Method 2; PyTorch Geometric ``SAGEConv``, CPU).
 
-Network (:class:`GraspSAGE`): a linear embedding of the 7 node features, ``layers`` residual
+Network (:class:`GraspSAGE`): a linear embedding of the node features (7 on a mesh, 11 on a
+point cloud: :data:`~graspsmith.cloth.estimate.graph.N_FEATURES_BY_MODE`), ``layers`` residual
 ``SAGEConv`` (mean aggregation) blocks with ReLU, and three per-node heads:
 
 * ``group``: logits over ``GROUPS[cloth_type]`` (class 0 = G_none);
@@ -41,6 +42,7 @@ from graspsmith.cloth.estimate.graph import (
     GROUPS,
     INPUT_MODES,
     N_FEATURES,
+    N_FEATURES_BY_MODE,
     NodeGraph,
 )
 from graspsmith.errors import ConfigError, DependencyMissingError
@@ -67,14 +69,16 @@ class GNNCfg:
         hidden: width of every layer [-].
         layers: SAGEConv blocks [-].
         n_groups: group classes incl. G_none (4 towel, 5 T-shirt).
+        n_features: node features of the input graph (7 mesh, 11 point cloud).
     """
 
     hidden: int = 64
     layers: int = 4
     n_groups: int = 4
+    n_features: int = N_FEATURES
 
     def __post_init__(self) -> None:
-        for name in ("hidden", "layers", "n_groups"):
+        for name in ("hidden", "layers", "n_groups", "n_features"):
             v = getattr(self, name)
             if not (isinstance(v, int) and v >= 1):
                 raise ConfigError(f"GNNCfg.{name} must be an int >= 1, got {v!r}")
@@ -87,12 +91,12 @@ def build_network(cfg: GNNCfg):
     from torch_geometric.nn import SAGEConv
 
     class GraspSAGE(nn.Module):
-        """Residual GraphSAGE; ``forward(x (N, 7), edge_index (2, E))`` ->
+        """Residual GraphSAGE; ``forward(x (N, F), edge_index (2, E))`` ->
         ``(group logits (N, G), score (N,), direction (N, 3))``."""
 
         def __init__(self) -> None:
             super().__init__()
-            self.embed = nn.Linear(N_FEATURES, cfg.hidden)
+            self.embed = nn.Linear(cfg.n_features, cfg.hidden)
             self.convs = nn.ModuleList(SAGEConv(cfg.hidden, cfg.hidden) for _ in range(cfg.layers))
             self.group = nn.Linear(cfg.hidden, cfg.n_groups)
             self.score = nn.Linear(cfg.hidden, 1)
@@ -137,7 +141,7 @@ def save_model(path: str | Path, network, cfg: GNNCfg, *, cloth_type: str, input
     blob = {
         "format": MODEL_FORMAT, "format_version": MODEL_FORMAT_VERSION,
         "graspsmith_version": __version__, "cloth_type": cloth_type, "input_mode": input_mode,
-        "groups": list(GROUPS[cloth_type]), "n_features": N_FEATURES,
+        "groups": list(GROUPS[cloth_type]), "n_features": cfg.n_features,
         "model_cfg": asdict(cfg), "graph_cfg": dict(graph_cfg),
         "train_cfg": dict(train_cfg), "history": list(history),
         "state_dict": {k: v.detach().cpu() for k, v in network.state_dict().items()},
@@ -175,13 +179,15 @@ def load_model(path: str | Path, cloth_type: str | None = None) -> GNNEstimator:
     ct = blob.get("cloth_type")
     if cloth_type is not None and ct != cloth_type:
         raise ModelFileError(f"{path}: model was trained for cloth type {ct!r}, not {cloth_type!r}")
-    if blob.get("n_features") != N_FEATURES:
-        raise ModelFileError(f"{path}: model expects {blob.get('n_features')!r} node features, this "
-                             f"graspsmith builds {N_FEATURES}; retrain with `graspsmith cloth train`")
     if blob.get("input_mode") not in INPUT_MODES:
         raise ModelFileError(f"{path}: unknown input mode {blob.get('input_mode')!r}")
+    want = N_FEATURES_BY_MODE[blob["input_mode"]]
+    if blob.get("n_features") != want:
+        raise ModelFileError(f"{path}: model expects {blob.get('n_features')!r} node features, this "
+                             f"graspsmith builds {want} for {blob['input_mode']} graphs; retrain with "
+                             f"`graspsmith cloth train`")
     try:
-        cfg = GNNCfg(**blob["model_cfg"])
+        cfg = GNNCfg(**{"n_features": want, **blob["model_cfg"]})
         net = build_network(cfg)
         net.load_state_dict(blob["state_dict"])
     except (KeyError, TypeError, RuntimeError, ConfigError) as exc:
@@ -313,6 +319,18 @@ def _mesh_geodesics(state, sources: np.ndarray) -> np.ndarray:
     return dijkstra(A, directed=False, indices=sources)
 
 
+def _screen(est: GNNEstimator, state, point_cloud, gripper, table_z: float):
+    """pose -> bool: the screen of ``predict_grasps`` on the model's own input."""
+    if est.input_mode == "mesh":
+        from graspsmith.cloth.evaluate.grasp import check_grasp
+
+        return lambda pose: check_grasp(state, pose, gripper, table_z).success
+    from graspsmith.cloth.estimate.free_space import DepthView, camera_screen, swept_samples
+
+    view, samples = DepthView.from_cloud(point_cloud), swept_samples(gripper)
+    return lambda pose: camera_screen(view, pose, gripper, table_z, samples) == ""
+
+
 def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: float = 0.0,
                    min_separation: float = 0.2, grasp_depth: float = 0.003,
                    screen_gripper=None, screen_top: int = 30,
@@ -326,11 +344,13 @@ def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: flo
         table_z: table height [m].
         min_separation: horizontal distance between the two grasps [m].
         grasp_depth: fingertips this far below the node [m].
-        screen_gripper: a :class:`ParallelJawGripper` to make the choice collision-aware
-            (mesh mode only, the model's own input mesh): the ``screen_top`` best nodes are
-            tried, each with the predicted closing axis and the axis perpendicular to it, and
-            only grasps the checker accepts on that mesh are candidates (none accepted: the
-            unscreened choice). None: the plain estimator.
+        screen_gripper: a :class:`ParallelJawGripper` to make the choice collision-aware on
+            the model's own input: the ``screen_top`` best nodes are tried, each with the
+            predicted closing axis and the axis perpendicular to it, and only grasps that pass
+            are candidates (none passes: the unscreened choice). A mesh model screens with
+            the grasp checker on its input mesh; a point-cloud model with
+            :func:`~graspsmith.cloth.estimate.free_space.camera_screen` on the camera's depth
+            (camera only). None: the plain estimator.
         screen_top: nodes considered by screening and pairing.
         pair: ``"separation"``: arm 0 the best node, arm 1 the best node at least
             ``min_separation`` away; ``"adjacent"`` (mesh mode, towels): the best-scoring pair
@@ -339,7 +359,8 @@ def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: flo
             opens the towel; a diagonal pair does not), else as ``"separation"``.
     Raises:
         ModelFileError: the state is of another cloth type than the model's.
-        ConfigError: screening / adjacent pairing without a mesh-mode model and state.
+        ConfigError: adjacent pairing without a mesh-mode model and state, mesh screening
+            without the state.
         EstimateInputError and friends: unusable mesh / cloud.
     """
     if state is not None and state.asset.cloth_type != est.cloth_type:
@@ -347,9 +368,10 @@ def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: flo
                              f"{state.asset.cloth_type!r}")
     if pair not in PAIR_RULES:
         raise ConfigError(f"pair must be one of {PAIR_RULES}, got {pair!r}")
-    if (screen_gripper is not None or pair == "adjacent") and (est.input_mode != "mesh" or state is None):
-        raise ConfigError("collision screening and adjacent pairing need a mesh-mode model and "
-                          "the cloth state")
+    if pair == "adjacent" and (est.input_mode != "mesh" or state is None):
+        raise ConfigError("adjacent pairing needs a mesh-mode model and the cloth state")
+    if screen_gripper is not None and est.input_mode == "mesh" and state is None:
+        raise ConfigError("collision screening of a mesh-mode model needs the cloth state")
     g = graph_for(est, state, point_cloud, table_z)
     prob, score, d = run_network(est, g)
     feas = [i for i, name in enumerate(est.groups) if name in FEASIBLE_GROUPS]
@@ -369,13 +391,12 @@ def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: flo
     if screen_gripper is None and pair == "adjacent":
         cands = [(i, _pose_at(g, i, d[i], table_z, grasp_depth)) for i in order]
     if screen_gripper is not None:
-        from graspsmith.cloth.evaluate.grasp import check_grasp
-
+        passes = _screen(est, state, point_cloud, screen_gripper, table_z)
         cands = []
         for i in order:
             for v in (d[i], np.cross([0.0, 0.0, 1.0], d[i])):
                 pose = _pose_at(g, i, v, table_z, grasp_depth)
-                if check_grasp(state, pose, screen_gripper, table_z).success:
+                if passes(pose):
                     cands.append((i, pose))
                     break
         if cands:  # the best accepted node, then the best accepted one far enough from it

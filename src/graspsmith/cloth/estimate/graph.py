@@ -18,6 +18,14 @@ the same problem), the height is kept; ``deg`` is the node's number of graph nei
 fewer: mesh vertices 2-4 against 6 inside, and border points are picked as a neighbour
 less often in the symmetrised k-NN graph).
 
+Point-cloud graphs add 4 (F = 11, :data:`N_FEATURES_BY_MODE`): the **border offset**
+``(c - p) / r`` (3, a vector that rotates with the cloth), where ``c`` is the centroid of
+the point's ``k_pca`` nearest neighbours and ``r`` their mean distance [-] (about 0 inside
+the cloth, large at its outline and largest at a corner: the degree of a symmetrised k-NN
+graph hardly tells a border point, on 40 held-out towel clouds it separates key-cluster
+points at ROC AUC 0.51 against 0.79 for the offset), and ``3 sigma``, the surface
+variation scaled to [0, 1].
+
 **Labels** (:func:`vertex_labels`), from the simulator's key clusters, their Algorithm 1
 scores (``normal_mode="up"``) and the grasp checker. Per key-cluster vertex a top-down grasp
 is tried with the jaws closing across the cloth edge (the horizontal direction into the
@@ -54,6 +62,8 @@ GROUPS: dict[str, tuple[str, ...]] = {
 #: The groups whose vertices have a grasp the checker accepts.
 FEASIBLE_GROUPS: frozenset[str] = frozenset({"G1", "G2", "G4", "G5", "G6"})
 N_FEATURES = 7
+#: Node features per input mode (the point cloud adds the border offset and sigma).
+N_FEATURES_BY_MODE: dict[str, int] = {"mesh": N_FEATURES, "pointcloud": N_FEATURES + 4}
 _DEG_SCALE = 8.0
 
 
@@ -62,7 +72,8 @@ class NodeGraph:
     """One input graph (numpy).
 
     Attributes:
-        features: (N, 7) float32 node features (module docstring).
+        features: (N, F) float32 node features (module docstring; F = 7 on a mesh, 11 on a
+            point cloud).
         edge_index: (2, E) int64 directed edges, both directions present.
         positions: (N, 3) float64 world positions of the nodes [m].
         vertex_ids: (N,) int64 mesh vertex of each node (the node itself in mesh mode; the
@@ -174,8 +185,12 @@ def cloud_graph(points: np.ndarray, vertex_index: np.ndarray | None, view_point:
     e = np.stack([key // m, key % m], axis=1)  # (E, 2), rows sorted as np.unique(axis=0)
     e = e[e[:, 0] != e[:, 1]]
     ei = np.concatenate([e.T, e.T[::-1]], axis=1).astype(np.int64)
-    return NodeGraph(features=_features(p, n, table_z, ei), edge_index=ei, positions=p,
-                     vertex_ids=vid)
+    q = p[lp.neighbours[:, 1:]]  # (M, k_pca - 1, 3) neighbours without the point itself
+    r = np.linalg.norm(q - p[:, None, :], axis=2).mean(axis=1)
+    offset = (q.mean(axis=1) - p) / np.maximum(r, 1e-9)[:, None]
+    extra = np.concatenate([offset, 3.0 * lp.sigma[:, None]], axis=1).astype(np.float32)
+    feats = np.concatenate([_features(p, n, table_z, ei), extra], axis=1)
+    return NodeGraph(features=feats, edge_index=ei, positions=p, vertex_ids=vid)
 
 
 def _inward(v: np.ndarray, vid: int, cluster: np.ndarray, nb: np.ndarray) -> np.ndarray:
@@ -245,5 +260,5 @@ def vertex_labels(state, scores: dict[str, float] | None = None, gripper=None,
     return VertexLabels(group=group, score=score, direction=direction, direction_mask=mask)
 
 
-__all__ = ["FEASIBLE_GROUPS", "GROUPS", "INPUT_MODES", "N_FEATURES", "NodeGraph", "VertexLabels", "cloud_graph",
+__all__ = ["FEASIBLE_GROUPS", "GROUPS", "INPUT_MODES", "N_FEATURES", "N_FEATURES_BY_MODE", "NodeGraph", "VertexLabels", "cloud_graph",
            "mesh_graph", "vertex_labels"]

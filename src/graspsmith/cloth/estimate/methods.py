@@ -91,8 +91,9 @@ class GNNMethod:
         model: path of the model file.
         min_separation: horizontal distance between the two grasps [m].
         grasp_depth: fingertips this far below the grasped node [m].
-        screen: collision-aware choice on the model's input mesh (mesh models only;
-            :func:`~graspsmith.cloth.estimate.gnn.predict_grasps`): a variant, reported apart.
+        screen: collision-aware choice on the model's own input (the mesh, or the camera's
+            free space for point-cloud models; :func:`~graspsmith.cloth.estimate.gnn.predict_grasps`):
+            a variant, reported apart.
         screen_top: nodes considered by screening and adjacent pairing.
         pair: how the two grasps are paired (``"separation"`` or ``"adjacent"``, mesh models;
             :func:`~graspsmith.cloth.estimate.gnn.predict_grasps`).

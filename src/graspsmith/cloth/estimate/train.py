@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from graspsmith.cloth.estimate.exceptions import EstimateInputError
-from graspsmith.cloth.estimate.graph import GROUPS, INPUT_MODES
+from graspsmith.cloth.estimate.graph import GROUPS, INPUT_MODES, N_FEATURES, N_FEATURES_BY_MODE
 from graspsmith.errors import ConfigError, NonFiniteError, ShapeError, StoreError
 
 log = logging.getLogger(__name__)
@@ -146,7 +146,8 @@ def _files(d: str | Path) -> list[Path]:
 
 def augment_graph(g, rng: np.random.Generator):
     """A copy of graph ``g`` rotated about z by a random yaw and mirrored in x with
-    probability 1/2 (features (x, y, z, n_x, n_y, n_z) and closing axes ``y_dir``)."""
+    probability 1/2 (features (x, y, z, n_x, n_y, n_z), a point cloud's border offset
+    (features 7-9) and closing axes ``y_dir``)."""
     import torch
 
     t = float(rng.uniform(0.0, 2.0 * np.pi))
@@ -155,7 +156,10 @@ def augment_graph(g, rng: np.random.Generator):
     R = torch.tensor([[c * m, -s, 0.0], [s * m, c, 0.0], [0.0, 0.0, 1.0]], dtype=torch.float32)
     # R = Rz(t) @ diag(m, 1, 1): row-vector form p' = p @ R.T
     h = g.clone()
-    h.x = torch.cat([g.x[:, :3] @ R.T, g.x[:, 3:6] @ R.T, g.x[:, 6:]], dim=1)
+    parts = [g.x[:, :3] @ R.T, g.x[:, 3:6] @ R.T, g.x[:, 6:7]]
+    if g.x.shape[1] > N_FEATURES:  # point cloud: the border offset is a vector too
+        parts += [g.x[:, 7:10] @ R.T, g.x[:, 10:]]
+    h.x = torch.cat(parts, dim=1)
     h.y_dir = g.y_dir @ R.T
     return h
 
@@ -283,7 +287,8 @@ def train(data: str | Path, out: str | Path, cfg: TrainCfg, val: str | Path | No
     class_w = torch.tensor(w, dtype=torch.float32)
 
     torch.manual_seed(cfg.seed)
-    gcfg = GNNCfg(hidden=cfg.hidden, layers=cfg.layers, n_groups=n_groups)
+    gcfg = GNNCfg(hidden=cfg.hidden, layers=cfg.layers, n_groups=n_groups,
+                  n_features=N_FEATURES_BY_MODE[cfg.input_mode])
     net = build_network(gcfg)
     opt = torch.optim.Adam(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     history: list[dict] = []

@@ -43,6 +43,8 @@ from graspsmith.errors import ConfigError, StoreError
 log = logging.getLogger(__name__)
 
 STATE_KINDS = ("crumpled", "hanging")
+#: How the held vertex of a hanging sample is chosen (:class:`SimBatchCfg` ``hold``).
+HOLDS = ("uniform", "key", "lowest")
 RUN_KIND = "cloth.simulate"
 
 
@@ -58,6 +60,13 @@ class SimBatchCfg:
         engine: ``"blender"`` or ``"mujoco"``.
         resolution: vertices along a 0.7 m side (see :func:`graspsmith.cloth.assets.make_cloth`).
         hang_height: height of the held vertex for ``"hanging"`` [m].
+        hold: which vertex a hanging cloth is held by: ``"uniform"`` (any vertex, uniformly),
+            ``"key"`` (the key vertex of a uniformly drawn key cluster: a towel corner, a
+            T-shirt shoulder, hem corner or sleeve end) or ``"lowest"`` (the lowest point of
+            the cloth hung by a uniform vertex: the cloth is hung by that vertex, then hung
+            anew by its lowest vertex, the classic regrasp that tends to a corner; the
+            handover itself is not simulated). Recorded in ``run.json`` only when not
+            ``"uniform"``, so batches made before the setting existed resume.
         crumple: the crumple procedure.
         camera: the depth camera of the point cloud.
     """
@@ -68,6 +77,7 @@ class SimBatchCfg:
     engine: str = "blender"
     resolution: int = 30
     hang_height: float = 1.0
+    hold: str = "uniform"
     crumple: CrumpleParams = field(default_factory=CrumpleParams)
     camera: DepthCamera = field(default_factory=lambda: DepthCamera(depth_noise_std=0.002))
 
@@ -80,10 +90,15 @@ class SimBatchCfg:
         if int(self.resolution) != self.resolution or self.resolution < 4:
             raise ConfigError(f"resolution must be an integer >= 4, got {self.resolution!r}")
         check.in_range("hang_height [m]", self.hang_height, 0.1, 3.0, lo_open=True, hi_open=True)
+        check.one_of("hold", self.hold, HOLDS)
+        if self.hold != "uniform" and self.state != "hanging":
+            raise ConfigError(f"hold {self.hold!r} applies to hanging samples, not {self.state!r}")
 
     def to_dict(self) -> dict:
         d = asdict(self)
         d["camera"] = self.camera.to_dict()
+        if self.hold == "uniform":  # the fingerprint of batches made before ``hold`` existed
+            del d["hold"]
         return d
 
     @classmethod
@@ -150,14 +165,40 @@ def simulate_sample(cfg: SimBatchCfg, index: int, out: Path) -> Path:
     if cfg.state == "crumpled":
         state = engine.crumple(asset, cfg.crumple, seed)
     else:
-        vid = int(rng.integers(len(asset.rest_vertices)))
-        state = engine.hang(asset, vid, cfg.hang_height, seed, physics=cfg.crumple.sample_physics(rng))
+        state = _hang(engine, asset, cfg, seed, rng)
     state = ClothState(asset=state.asset, vertices=state.vertices,
                        info={**state.info, "sample_index": int(index)})
     pc = render_point_cloud(state.vertices, asset.faces, cfg.camera, rng)
     scores = compute_scores(state)
     return write_sample(sample_path(out, index), state, pc, seed=seed, sample_index=index,
                         scores=scores)
+
+
+def held_key_vertex(asset, rng: np.random.Generator) -> int:
+    """The key vertex (farthest from the cloth centre in the rest shape) of a key cluster
+    drawn uniformly (clusters in name order)."""
+    names = sorted(asset.clusters)
+    ids = np.asarray(asset.clusters[names[int(rng.integers(len(names)))]], np.int64)
+    centre = asset.rest_vertices.mean(axis=0)
+    return int(ids[int(np.argmax(np.linalg.norm(asset.rest_vertices[ids] - centre, axis=1)))])
+
+
+def _hang(engine, asset, cfg: SimBatchCfg, seed: int, rng: np.random.Generator):
+    """A hanging state held by the vertex ``cfg.hold`` chooses (:class:`SimBatchCfg`)."""
+    from graspsmith.cloth.types import ClothState
+
+    # the vertex is drawn before the physics, as before ``hold`` existed (same samples)
+    vid = held_key_vertex(asset, rng) if cfg.hold == "key" else int(rng.integers(len(asset.rest_vertices)))
+    physics = cfg.crumple.sample_physics(rng)
+    state = engine.hang(asset, vid, cfg.hang_height, seed, physics=physics)
+    if cfg.hold == "key":
+        return ClothState(asset=state.asset, vertices=state.vertices, info={**state.info, "hold": "key"})
+    if cfg.hold == "uniform":
+        return state
+    low = int(np.argmin(np.asarray(state.vertices)[:, 2]))
+    again = engine.hang(asset, low, cfg.hang_height, seed, physics=physics)
+    return ClothState(asset=again.asset, vertices=again.vertices,
+                      info={**again.info, "hold": "lowest", "first_held_vertex": vid})
 
 
 def _record_failure(out: Path, cfg: SimBatchCfg, index: int, reason: str) -> None:
