@@ -18,10 +18,11 @@ is cloth or unseen, and a finger must not go there. A grasp passes the screen
 These are the rules of the simulator's grasp checker
 (:func:`~graspsmith.cloth.evaluate.grasp.check_grasp`) with the camera's view standing in
 for the mesh. It cannot see cloth hidden below other cloth and the pixels are coarse (about
-1 cm at the default camera), so it misses some collisions: on the 101 held-out towels, of the
-point-cloud GNN's 30 best nodes x 2 closing axes, 97 % of the grasps it passes are accepted
-by the checker (83 % of the accepted ones pass), and the first passed grasp per towel is
-accepted on 95 of 100 (``docs/results.md``).
+1 cm at the default camera), so it misses some collisions. On the 100 held-out towels with a
+usable cloud, of the point-cloud GNN's 30 best nodes x 2 closing axes, 97 % of the grasps it
+passes are accepted by the checker (88 % of the accepted ones pass), and the first passed
+grasp per towel is accepted on 98 of 100 (``benchmarks/cloth_camera_screen.py``,
+``docs/results.md``).
 """
 
 from __future__ import annotations
