@@ -29,11 +29,12 @@ def _untrained(out: Path) -> list[str]:
     import torch
 
     from graspsmith.cloth.estimate.gnn import GNNCfg, build_network, save_model
+    from graspsmith.cloth.estimate.graph import N_FEATURES_BY_MODE
 
     torch.manual_seed(0)
     paths = []
     for mode in ("mesh", "pointcloud"):
-        cfg = GNNCfg()
+        cfg = GNNCfg(n_features=N_FEATURES_BY_MODE[mode])
         path = out / mode / "model.pt"
         path.parent.mkdir(parents=True)
         save_model(path, build_network(cfg), cfg, cloth_type="towel", input_mode=mode,

@@ -315,3 +315,20 @@ def test_point_cloud_model_screens_on_the_camera_view(tiny_model, tmp_path):
     assert [camera_screen(view, p, grip) for p in g.poses] == ["", ""]
     with pytest.raises(ConfigError, match="adjacent pairing"):
         predict_grasps(est, state=s.state, point_cloud=s.point_cloud, pair="adjacent")
+
+
+def test_point_cloud_model_of_the_old_feature_set_is_refused(tiny_model, tmp_path):
+    import torch
+
+    from graspsmith.cloth.estimate.gnn import GNNCfg, build_network, save_model
+    from graspsmith.errors import ConfigError
+
+    _, _, res, _, _ = tiny_model
+    blob = torch.load(res.model, weights_only=True)  # a mesh model (7 features)
+    blob["input_mode"] = "pointcloud"  # as a point-cloud model written before the 11 features
+    torch.save(blob, tmp_path / "old.pt")
+    with pytest.raises(ModelFileError, match="retrain"):
+        load_model(tmp_path / "old.pt")
+    with pytest.raises(ConfigError, match="11 node features"):
+        save_model(tmp_path / "x.pt", build_network(GNNCfg()), GNNCfg(), cloth_type="towel",
+                   input_mode="pointcloud", graph_cfg={}, train_cfg={}, history=[])

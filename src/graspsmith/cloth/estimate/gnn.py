@@ -137,6 +137,11 @@ def save_model(path: str | Path, network, cfg: GNNCfg, *, cloth_type: str, input
     from graspsmith import __version__
     from graspsmith.data.atomic import atomic_path
 
+    if input_mode not in INPUT_MODES:
+        raise ConfigError(f"input_mode must be one of {INPUT_MODES}, got {input_mode!r}")
+    if cfg.n_features != N_FEATURES_BY_MODE[input_mode]:
+        raise ConfigError(f"GNNCfg.n_features is {cfg.n_features}; {input_mode} graphs have "
+                          f"{N_FEATURES_BY_MODE[input_mode]} node features")
     path = Path(path)
     blob = {
         "format": MODEL_FORMAT, "format_version": MODEL_FORMAT_VERSION,
