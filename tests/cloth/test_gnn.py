@@ -159,6 +159,17 @@ def test_model_round_trips_through_predict_cli(tiny_model, capsys):
         R = np.array(gj["R_thesis"])
         np.testing.assert_allclose(R[:, 0], pose.approach)  # r_x = approach
         assert np.linalg.det(R) == pytest.approx(1.0)
+    from graspsmith.cloth.evaluate.gripper import ParallelJawGripper
+
+    sample = sorted(samples_dir.glob("sample_*.h5"))[1]
+    assert cli_main(["cloth", "predict", "--model", str(res.model), "--sample", str(sample),
+                     "--screen"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    screened = predict_grasps(load_model(res.model), state=samples[1].state,
+                              screen_gripper=ParallelJawGripper())
+    assert out["screen"] is True
+    for gj, pose in zip(out["grasps"], screened.poses, strict=True):
+        np.testing.assert_allclose(gj["position"], pose.position)
 
 
 def test_other_version_or_cloth_type_is_refused(tiny_model, tmp_path, capsys):
