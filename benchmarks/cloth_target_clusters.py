@@ -4,9 +4,10 @@
 
 For every ``ok`` trial of each ``cloth evaluate`` report: how many arms' target vertices lie
 in a key cluster of the sample's cloth (towel: the corners), and, among the stretched
-trials, how many held two different clusters that are neighbours on the flat cloth (rest
-distance between the clusters' centres below 0.85 m: two corners sharing a 0.7 m towel
-edge) against any other pair, with the mean coverage of each kind.
+trials, how many held a *stretch pair* against any other pair, with the mean coverage of
+each kind. A stretch pair is one of the cloth type's
+:data:`~graspsmith.cloth.evaluate.methods.STRETCH_PAIRS` (two towel corners sharing an
+edge; the T-shirt's two shoulders or two hem corners).
 """
 
 from __future__ import annotations
@@ -26,13 +27,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", required=True, help="the samples the reports evaluated")
     ap.add_argument("reports", nargs="+")
-    ap.add_argument("--adjacent-below", type=float, default=0.85, help="[m] between cluster centres")
     args = ap.parse_args()
 
+    from graspsmith.cloth.evaluate.methods import STRETCH_PAIRS
     from graspsmith.cloth.evaluate.samples import iter_samples
 
     assets = {s.sample_id: s.state.asset for s in iter_samples(args.data) if s.state is not None}
-    print("| report | arms on a key cluster | stretched | adjacent pair | coverage | other pair | coverage |")
+    print("| report | arms on a key cluster | stretched | stretch pair | coverage | other pair | coverage |")
     print("|---|---|---|---|---|---|---|")
     for r in map(Path, args.reports):
         recs = [json.loads(x) for x in (r / "trials.jsonl").read_text().splitlines() if x.strip()]
@@ -46,12 +47,9 @@ def main() -> None:
             arms += len(names)
             if not x["stretched"]:
                 continue
-            rest = np.asarray(asset.rest_vertices)
-            centre = {k: rest[np.asarray(v)].mean(0) for k, v in asset.clusters.items()}
-            a, b = names[0], names[1]
-            near = (a is not None and b is not None and a != b
-                    and float(np.linalg.norm(centre[a] - centre[b])) < args.adjacent_below)
-            (adj if near else other).append(x["coverage"])
+            pairs = {frozenset(q) for q in STRETCH_PAIRS.get(asset.cloth_type, ())}
+            held = frozenset(n for n in names[:2] if n is not None)
+            (adj if len(held) == 2 and held in pairs else other).append(x["coverage"])
 
         def m(v):
             return f"{np.mean(v):.2f}" if v else "n/a"
