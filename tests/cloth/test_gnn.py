@@ -343,3 +343,18 @@ def test_point_cloud_model_of_the_old_feature_set_is_refused(tiny_model, tmp_pat
     with pytest.raises(ConfigError, match="11 node features"):
         save_model(tmp_path / "x.pt", build_network(GNNCfg()), GNNCfg(), cloth_type="towel",
                    input_mode="pointcloud", graph_cfg={}, train_cfg={}, history=[])
+
+
+def test_subnormal_weights_are_zeroed_on_load(tiny_model, tmp_path):
+    import torch
+
+    _, _, res, _, samples = tiny_model
+    blob = torch.load(res.model, weights_only=True)
+    key = next(k for k, v in blob["state_dict"].items() if v.is_floating_point() and v.numel() > 1)
+    blob["state_dict"][key].view(-1)[0] = 1e-40  # subnormal in float32
+    torch.save(blob, tmp_path / "sub.pt")
+    est = load_model(tmp_path / "sub.pt")
+    w = est.network.state_dict()[key].view(-1)[0]
+    assert float(w) == 0.0
+    tiny = torch.finfo(torch.float32).tiny
+    assert all(not bool(((v.abs() < tiny) & (v != 0)).any()) for v in est.network.state_dict().values())

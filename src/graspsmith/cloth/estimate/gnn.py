@@ -198,10 +198,26 @@ def load_model(path: str | Path, cloth_type: str | None = None) -> GNNEstimator:
     except (KeyError, TypeError, RuntimeError, ConfigError) as exc:
         raise ModelFileError(f"{path}: damaged model ({type(exc).__name__}: "
                              f"{' '.join(str(exc).split())[:200]})") from exc
+    _zero_subnormal(net)
     net.eval()
     meta = {k: blob[k] for k in ("graspsmith_version", "train_cfg", "history", "model_cfg") if k in blob}
     return GNNEstimator(network=net, cloth_type=str(ct), input_mode=str(blob["input_mode"]),
                         groups=tuple(blob["groups"]), graph_cfg=dict(blob["graph_cfg"]), meta=meta)
+
+
+def _zero_subnormal(net) -> None:
+    """Set the network's subnormal float weights to 0, in place.
+
+    Weight decay leaves weights below float32's smallest normal number (1.2e-38). x86 CPUs
+    compute with such values many times slower. The trained towel models ran 7-8x slower
+    than untrained ones of the same shape (mesh 25 against 3 ms per graph), with outputs
+    bitwise the same once they are zeroed.
+    """
+    torch = _torch()
+    with torch.no_grad():
+        for v in net.state_dict().values():
+            if v.is_floating_point():
+                v[v.abs() < torch.finfo(v.dtype).tiny] = 0.0
 
 
 @functools.lru_cache(maxsize=4)
