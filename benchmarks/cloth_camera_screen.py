@@ -28,8 +28,13 @@ def main() -> None:
     args = ap.parse_args()
 
     from graspsmith.cloth.estimate.free_space import DepthView, camera_screen, swept_samples
-    from graspsmith.cloth.estimate.gnn import _pose_at, graph_for, load_model, run_network
-    from graspsmith.cloth.estimate.graph import FEASIBLE_GROUPS
+    from graspsmith.cloth.estimate.gnn import (
+        graph_for,
+        graspability,
+        load_model,
+        node_poses,
+        run_network,
+    )
     from graspsmith.cloth.evaluate.grasp import check_grasp
     from graspsmith.cloth.evaluate.gripper import ParallelJawGripper
     from graspsmith.cloth.evaluate.samples import iter_samples
@@ -40,7 +45,6 @@ def main() -> None:
         raise SystemExit(f"{args.model}: a {est.input_mode} model; the screen is for point-cloud models")
     grip = ParallelJawGripper()
     samples_ = swept_samples(grip)
-    feas = [i for i, name in enumerate(est.groups) if name in FEASIBLE_GROUPS]
     conf = np.zeros((2, 2), np.int64)  # [checker accepts][screen passes]
     first_n = first_ok = skipped = n = 0
     t0 = time.perf_counter()
@@ -55,12 +59,11 @@ def main() -> None:
             continue
         n += 1
         prob, score, d = run_network(est, g)
-        gr = prob[:, feas].sum(axis=1) * (1.0 + score) / 2.0
+        gr = graspability(est, prob, score)
         view = DepthView.from_cloud(s.point_cloud)
         first = True
         for i in np.argsort(-gr, kind="stable")[: args.top]:
-            for v in (d[i], np.cross([0.0, 0.0, 1.0], d[i])):
-                pose = _pose_at(g, int(i), v, 0.0, 0.003)
+            for pose in node_poses(g, int(i), d[i]):
                 ok = check_grasp(s.state, pose, grip, 0.0).success
                 passed = camera_screen(view, pose, grip, 0.0, samples_) == ""
                 conf[int(ok), int(passed)] += 1

@@ -340,6 +340,21 @@ def _mesh_geodesics(state, sources: np.ndarray) -> np.ndarray:
     return dijkstra(A, directed=False, indices=sources)
 
 
+def graspability(est: GNNEstimator, prob: np.ndarray, score: np.ndarray) -> np.ndarray:
+    """(N,) node graspability: P(a feasible group) x (1 + score) / 2 (module docstring),
+    from :func:`run_network`'s group probabilities (N, G) and scores (N,)."""
+    feas = [i for i, name in enumerate(est.groups) if name in FEASIBLE_GROUPS]
+    return prob[:, feas].sum(axis=1) * (1.0 + score) / 2.0
+
+
+def node_poses(g: NodeGraph, i: int, direction: np.ndarray, table_z: float = 0.0,
+               grasp_depth: float = 0.003) -> tuple:
+    """The two top-down grasps a screen tries at node ``i``: jaws closing along the predicted
+    ``direction`` (3,), then along the horizontal axis perpendicular to it."""
+    return tuple(_pose_at(g, i, v, table_z, grasp_depth)
+                 for v in (direction, np.cross([0.0, 0.0, 1.0], direction)))
+
+
 def _screen(est: GNNEstimator, state, point_cloud, gripper, table_z: float):
     """pose -> bool: the screen of ``predict_grasps`` on the model's own input."""
     if est.input_mode == "mesh":
@@ -395,8 +410,7 @@ def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: flo
         raise ConfigError("collision screening of a mesh-mode model needs the cloth state")
     g = graph_for(est, state, point_cloud, table_z)
     prob, score, d = run_network(est, g)
-    feas = [i for i, name in enumerate(est.groups) if name in FEASIBLE_GROUPS]
-    gr = prob[:, feas].sum(axis=1) * (1.0 + score) / 2.0
+    gr = graspability(est, prob, score)
 
     def best_far(i0: int, among: np.ndarray | None = None) -> int:
         idx = np.arange(len(gr)) if among is None else among
@@ -415,8 +429,7 @@ def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: flo
         passes = _screen(est, state, point_cloud, screen_gripper, table_z)
         cands = []
         for i in order:
-            for v in (d[i], np.cross([0.0, 0.0, 1.0], d[i])):
-                pose = _pose_at(g, i, v, table_z, grasp_depth)
+            for pose in node_poses(g, i, d[i], table_z, grasp_depth):
                 if passes(pose):
                     cands.append((i, pose))
                     break
@@ -455,9 +468,11 @@ __all__ = [
     "GNNGrasp",
     "build_network",
     "graph_for",
+    "graspability",
     "load_model",
     "load_model_cached",
     "mean_adjacency",
+    "node_poses",
     "predict_grasps",
     "run_network",
     "save_model",
