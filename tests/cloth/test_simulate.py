@@ -72,6 +72,9 @@ def test_crumple_rests_on_table_and_is_crumpled(any_engine, towel12):
     assert p.lift_height_range[0] <= s.info["lift_height"] <= p.lift_height_range[1]
     assert p.mass_range[0] <= s.info["physics"]["mass"] <= p.mass_range[1]
     assert s.info["engine"] == engine.version()
+    # recentred under the camera (CrumpleParams.recentre, the default)
+    np.testing.assert_allclose(v[:, :2].mean(axis=0), 0.0, atol=1e-9)
+    assert len(s.info["recentred_by"]) == 2
 
 
 @pytest.mark.cloth
@@ -82,6 +85,11 @@ def test_blender_crumple_is_deterministic(engine, towel12):
     np.testing.assert_allclose(s2.vertices, s1.vertices, atol=1e-6)
     s3 = engine.crumple(towel12, p, seed=5)
     assert np.abs(s3.vertices - s1.vertices).max() > 0.01
+    # without recentring: the same resting state where it fell (the shift is exact)
+    s4 = engine.crumple(towel12, CrumpleParams(settle_time=1.0, recentre=False), seed=4)
+    assert "recentred_by" not in s4.info
+    moved = s4.vertices + np.r_[s1.info["recentred_by"], 0.0]
+    np.testing.assert_allclose(moved, s1.vertices, atol=1e-6)
 
 
 def test_hang_holds_vertex_at_height_with_cloth_below(any_engine, towel12):
@@ -305,6 +313,16 @@ def test_hold_setting_is_validated_and_only_fingerprinted_when_set():
         SimBatchCfg(hold="key")
     with pytest.raises(ConfigError, match="hold"):
         SimBatchCfg(state="hanging", hold="corner")
+
+
+def test_recentre_setting_keeps_old_batches_resumable():
+    assert SimBatchCfg().crumple.recentre and SimBatchCfg().to_dict()["crumple"]["recentre"] is True
+    old = SimBatchCfg(crumple=CrumpleParams(recentre=False)).to_dict()
+    assert "recentre" not in old["crumple"]  # as written before the option existed
+    assert SimBatchCfg.from_dict(old).crumple.recentre is False
+    assert SimBatchCfg.from_dict(SimBatchCfg().to_dict()) == SimBatchCfg()
+    with pytest.raises(ConfigError, match="recentre"):
+        CrumpleParams(recentre="yes")  # type: ignore[arg-type]
 
 
 @pytest.mark.cloth

@@ -24,6 +24,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="hanging: the held vertex - any vertex, a key cluster's key vertex "
                         "(towel corner; T-shirt shoulder, hem corner, sleeve), or the lowest "
                         "point of the cloth hung by a uniform vertex (regrasp)")
+    p.add_argument("--no-recentre", action="store_true",
+                   help="crumpled: leave the settled cloth where it fell instead of moving its "
+                        "centroid under the camera (batches made before this option were not "
+                        "recentred: resume them with this flag)")
     p.add_argument("--depth-noise", type=float, default=0.002, help="depth noise std [m]")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
@@ -34,11 +38,14 @@ def _run(args: argparse.Namespace) -> int:
 
     from graspsmith.cloth.camera import DepthCamera
     from graspsmith.cloth.simulate.batch import SimBatchCfg, run_batch
+    from graspsmith.cloth.simulate.params import CrumpleParams
 
     cfg = SimBatchCfg(
         cloth_type=args.cloth, seed=args.seed, state=args.state, engine=args.engine,
         resolution=args.resolution, hang_height=args.hang_height, hold=args.hold,
         camera=DepthCamera(depth_noise_std=args.depth_noise),
+        # a hanging sample is not crumpled: recentring does not apply (nor enter run.json)
+        crumple=CrumpleParams(recentre=not args.no_recentre and args.state == "crumpled"),
     )
     res = run_batch(cfg, args.out, args.num, workers=args.workers, progress=not args.no_progress)
     print(

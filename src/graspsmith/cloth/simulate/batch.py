@@ -97,6 +97,7 @@ class SimBatchCfg:
     def to_dict(self) -> dict:
         d = asdict(self)
         d["camera"] = self.camera.to_dict()
+        d["crumple"] = self.crumple.to_dict()
         if self.hold == "uniform":  # the fingerprint of batches made before ``hold`` existed
             del d["hold"]
         return d
@@ -106,6 +107,7 @@ class SimBatchCfg:
         d = dict(d)
         cr = dict(d.pop("crumple"))
         cr["base"] = ClothPhysics(**cr["base"])
+        cr.setdefault("recentre", False)  # written before the option existed (CrumpleParams)
         for k in ("lift_height_range", "mass_range", "tension_range", "bending_range"):
             cr[k] = tuple(cr[k])
         cam: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in d.pop("camera").items()}

@@ -81,7 +81,12 @@ class CrumpleParams:
     Per sample the material is drawn uniformly from the ranges, the flat cloth is rotated
     by a uniform random yaw about z, one vertex is drawn uniformly, lifted to a height drawn
     from ``lift_height_range`` (with a horizontal drift up to ``max_drift``), held, released
-    and left to settle on the table (z = 0).
+    and left to settle on the table (z = 0). With ``recentre`` the settled cloth is then
+    shifted horizontally so that its vertex centroid lies at the origin, under the camera's
+    look-at point: the table is an infinite plane, so the shift is exact (the resting state
+    is the same one, moved). Without it the cloth lies where it fell, which for the large
+    towel is a median 0.57 m from the origin and up to 1.3 m (22 states of seed 200): one
+    state in four is partly or wholly outside the default camera's view.
 
     Attributes:
         lift_height_range: (lo, hi) lift height of the picked vertex above the table [m].
@@ -94,6 +99,9 @@ class CrumpleParams:
         tension_range: (lo, hi) tension (= compression) stiffness (Blender units).
         bending_range: (lo, hi) bending stiffness (Blender units).
         base: the remaining material/solver settings.
+        recentre: shift the settled cloth's centroid to the origin (x, y) (see above).
+            Batches written before this option existed were not recentred: their
+            ``run.json`` has no ``recentre`` entry and resumes with ``recentre=False``.
     """
 
     lift_height_range: tuple[float, float] = (0.5, 1.0)
@@ -106,8 +114,11 @@ class CrumpleParams:
     tension_range: tuple[float, float] = (10.0, 30.0)
     bending_range: tuple[float, float] = (0.05, 1.0)
     base: ClothPhysics = field(default_factory=ClothPhysics)
+    recentre: bool = True
 
     def __post_init__(self) -> None:
+        if not isinstance(self.recentre, bool):
+            raise ConfigError(f"CrumpleParams.recentre must be a bool, got {self.recentre!r}")
         for name in ("lift_height_range", "mass_range", "tension_range", "bending_range"):
             check.ordered_pair(f"CrumpleParams.{name}", getattr(self, name))
         if self.lift_height_range[0] <= 0.05:
@@ -129,7 +140,12 @@ class CrumpleParams:
         return ClothPhysics(**d)
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        """The fields as a dict; ``recentre`` only when True (so a batch written before the
+        option existed has the same configuration as ``recentre=False``)."""
+        d = asdict(self)
+        if not self.recentre:
+            del d["recentre"]
+        return d
 
 
 __all__ = ["ClothPhysics", "CrumpleParams"]
