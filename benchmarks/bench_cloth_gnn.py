@@ -25,19 +25,19 @@ from pathlib import Path
 import numpy as np
 
 
-def _untrained(out: Path) -> list[str]:
+def _untrained(out: Path, cloth_type: str) -> list[str]:
     import torch
 
     from graspsmith.cloth.estimate.gnn import GNNCfg, build_network, save_model
-    from graspsmith.cloth.estimate.graph import N_FEATURES_BY_MODE
+    from graspsmith.cloth.estimate.graph import GROUPS, N_FEATURES_BY_MODE
 
     torch.manual_seed(0)
     paths = []
     for mode in ("mesh", "pointcloud"):
-        cfg = GNNCfg(n_features=N_FEATURES_BY_MODE[mode])
+        cfg = GNNCfg(n_features=N_FEATURES_BY_MODE[mode], n_groups=len(GROUPS[cloth_type]))
         path = out / mode / "model.pt"
         path.parent.mkdir(parents=True)
-        save_model(path, build_network(cfg), cfg, cloth_type="towel", input_mode=mode,
+        save_model(path, build_network(cfg), cfg, cloth_type=cloth_type, input_mode=mode,
                    graph_cfg={"k_graph": 8, "max_nodes": 2048}, train_cfg={}, history=[])
         paths.append(str(path))
     return paths
@@ -75,7 +75,7 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     s = read_sample(args.sample)
     tmp = tempfile.TemporaryDirectory()
-    models = args.models or _untrained(Path(tmp.name))
+    models = args.models or _untrained(Path(tmp.name), s.state.asset.cloth_type)
     load0 = os.getloadavg()[0]
     print("| model | input | nodes | edges | graph wall median / min [ms] | graph CPU [ms] | "
           "network wall median / min [ms] | network CPU [ms] | "

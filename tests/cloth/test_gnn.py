@@ -283,6 +283,11 @@ def test_cloud_graph_edges_are_the_symmetrised_knn_of_scipy():
     e = np.unique(np.sort(np.stack([src, idx[:, 1:].reshape(-1)], axis=1), axis=1), axis=0)
     e = e[e[:, 0] != e[:, 1]]
     np.testing.assert_array_equal(g.edge_index, np.concatenate([e.T, e.T[::-1]], axis=1))
+    # the border offset from the PCA's sums equals the explicit gather over k_pca - 1 = 29
+    _, nb = cKDTree(q).query(q, k=30)
+    nq = q[nb[:, 1:]]
+    r = np.linalg.norm(nq - q[:, None], axis=2).mean(axis=1)
+    np.testing.assert_allclose(g.features[:, 7:10], (nq.mean(axis=1) - q) / r[:, None], atol=1e-5)
 
 
 @pytest.mark.parametrize("mode", ["mesh", "pointcloud"])

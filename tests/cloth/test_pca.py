@@ -78,6 +78,25 @@ def test_closed_form_eigenvalues_match_lapack():
     np.testing.assert_allclose(symmetric_eigenvalues(c), np.linalg.eigvalsh(c), atol=1e-9)
 
 
+def test_closed_form_normals_match_eigh_up_to_sign():
+    """LocalPCA.normals (cross products of C - l0 I) against LAPACK's smallest eigenvector,
+    on real neighbourhoods and on degenerate ones (its eigh fallback)."""
+    rng = np.random.default_rng(3)
+    p = np.c_[_grid(30, 0.01), 0.02 * np.sin(20 * _grid(30, 0.01)[:, 0]) + rng.normal(0, 0.002, 900)]
+    lp = local_pca(p, k=20)
+    ref, _ = lp.axes(np.arange(len(p)))
+    n = lp.normals()
+    np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0, atol=1e-12)
+    np.testing.assert_allclose(np.abs(np.einsum("ij,ij->i", n, ref)), 1.0, atol=1e-9)
+    cov = np.array([np.eye(3), np.diag([1e-8, 1.0, 1.0]), np.zeros((3, 3)), np.diag([1.0, 1.0, 2.0])])
+    deg = type(lp)(sigma=np.zeros(4), eigenvalues=np.linalg.eigvalsh(cov), covariance=cov,
+                   neighbours=np.zeros((4, 1), np.int64), means=np.zeros((4, 3)))
+    n = deg.normals()
+    assert np.isfinite(n).all()
+    np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0, atol=1e-12)
+    np.testing.assert_allclose(np.abs(n[1]), [1.0, 0.0, 0.0], atol=1e-9)  # well defined
+
+
 @pytest.mark.parametrize("seed", range(5))
 def test_gram_schmidt_frame_orthonormal_right_handed(seed):
     rng = np.random.default_rng(seed)

@@ -168,8 +168,8 @@ def cloud_graph(points: np.ndarray, vertex_index: np.ndarray | None, view_point:
     if len(p) > max_nodes:
         keep = np.sort(np.random.default_rng(seed).choice(len(p), max_nodes, replace=False))
         p, vid = p[keep], vid[keep]
-    lp = local_pca(p, min(k_pca, len(p)))
-    n, _ = lp.axes(np.arange(len(p)))
+    lp = local_pca(p, min(k_pca, len(p)), with_distances=True)
+    n = lp.normals()
     towards = np.asarray(view_point, np.float64).reshape(1, 3) - p
     n = n * np.where(np.einsum("ij,ij->i", n, towards) < 0, -1.0, 1.0)[:, None]
     # (N, k+1) nearest, self first (but for repeated points); rows are ordered by
@@ -185,9 +185,13 @@ def cloud_graph(points: np.ndarray, vertex_index: np.ndarray | None, view_point:
     e = np.stack([key // m, key % m], axis=1)  # (E, 2), rows sorted as np.unique(axis=0)
     e = e[e[:, 0] != e[:, 1]]
     ei = np.concatenate([e.T, e.T[::-1]], axis=1).astype(np.int64)
-    q = p[lp.neighbours[:, 1:]]  # (M, k_pca - 1, 3) neighbours without the point itself
-    r = np.linalg.norm(q - p[:, None, :], axis=2).mean(axis=1)
-    offset = (q.mean(axis=1) - p) / np.maximum(r, 1e-9)[:, None]
+    # border offset over the neighbours but the first (the point itself), from the PCA's
+    # sums: centroid = (k mean - first) / (k - 1); r = mean distance (no (M, k, 3) gather)
+    kp = lp.neighbours.shape[1]
+    centroid = (kp * lp.means - p[lp.neighbours[:, 0]]) / (kp - 1)
+    assert lp.sq_distances is not None
+    r = np.sqrt(lp.sq_distances[:, 1:]).mean(axis=1)
+    offset = (centroid - p) / np.maximum(r, 1e-9)[:, None]
     extra = np.concatenate([offset, 3.0 * lp.sigma[:, None]], axis=1).astype(np.float32)
     feats = np.concatenate([_features(p, n, table_z, ei), extra], axis=1)
     return NodeGraph(features=feats, edge_index=ei, positions=p, vertex_ids=vid)

@@ -106,12 +106,17 @@ class LocalPCA:
         eigenvalues: (N, 3) ascending [m^2].
         covariance: (N, 3, 3) neighbourhood covariances [m^2].
         neighbours: (N, k) int neighbour indices (nearest first).
+        means: (N, 3) centroid of each point's k neighbours, the point included [m].
+        sq_distances: (N, k) squared distances to ``neighbours`` [m^2], or None (computed
+            only when :func:`local_pca` is asked ``with_distances``).
     """
 
     sigma: np.ndarray
     eigenvalues: np.ndarray
     covariance: np.ndarray
     neighbours: np.ndarray
+    means: np.ndarray
+    sq_distances: np.ndarray | None = None
 
     def axes(self, index: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Unit normal (eigenvector of l0, sign arbitrary) and across-crease direction
@@ -119,6 +124,30 @@ class LocalPCA:
         i = np.asarray(index, np.int64).reshape(-1)
         _, vec = np.linalg.eigh(self.covariance[i])  # (M, 3, 3) columns, ascending
         return vec[:, :, 0], vec[:, :, 1]
+
+    def normals(self) -> np.ndarray:
+        """Unit normal (eigenvector of l0, sign arbitrary) of every point: (N, 3).
+
+        In closed form, ~6x faster than :meth:`axes`: the null vector of ``C - l0 I`` is the
+        longest cross product of two of its rows. Where that is not well defined (l0 hardly
+        below l1: a neighbourhood with no single thinnest direction) the point falls back
+        to ``eigh``. Agrees with :meth:`axes` up to sign (tested).
+        """
+        a = self.covariance - self.eigenvalues[:, 0, None, None] * np.eye(3)
+        r0, r1, r2 = a[:, 0], a[:, 1], a[:, 2]
+        cand = np.stack([np.cross(r0, r1), np.cross(r0, r2), np.cross(r1, r2)], axis=1)  # (N, 3, 3)
+        n2 = np.einsum("ncj,ncj->nc", cand, cand)
+        best = np.argmax(n2, axis=1)
+        rows = np.arange(len(a))
+        out = cand[rows, best]
+        norm2 = n2[rows, best]
+        # |cross| ~ (l1 - l0)(l2 - l0): refuse it below 1e-6 of (l2 - l0)^2 (gap < 1e-6 l2)
+        spread = self.eigenvalues[:, 2] - self.eigenvalues[:, 0]
+        weak = ~(norm2 > (1e-6 * spread * spread) ** 2) | ~(spread > 0)
+        out = out / np.sqrt(np.where(weak, 1.0, norm2))[:, None]
+        if weak.any():
+            out[weak] = self.axes(np.flatnonzero(weak))[0]
+        return out
 
 
 def symmetric_eigenvalues(C: np.ndarray) -> np.ndarray:
@@ -194,7 +223,7 @@ def check_points(points: npt.ArrayLike, min_points: int) -> np.ndarray:
     return p
 
 
-def local_pca(points: npt.ArrayLike, k: int = 50) -> LocalPCA:
+def local_pca(points: npt.ArrayLike, k: int = 50, with_distances: bool = False) -> LocalPCA:
     """Surface variation and covariance of every point's k-neighbourhood (vectorised).
 
     The neighbours come from the compiled grid search
@@ -208,13 +237,15 @@ def local_pca(points: npt.ArrayLike, k: int = 50) -> LocalPCA:
     Args:
         points: (N, 3) float [m], N >= k.
         k: neighbours per point, the point itself included.
+        with_distances: also keep the squared neighbour distances (``sq_distances``).
     """
     from graspsmith.cloth.estimate.knn_kernels import knn, neighbour_means
 
     p = check_points(points, k)
     n = len(p)
-    idx, _ = knn(p, k)  # (N, k), nearest first
-    q = p - p.mean(axis=0)
+    idx, d2 = knn(p, k, with_distances=with_distances)  # (N, k), nearest first
+    centre = p.mean(axis=0)
+    q = p - centre
     feats = np.concatenate([q, q[:, [0, 0, 0, 1, 1, 2]] * q[:, [0, 1, 2, 1, 2, 2]]], axis=1)  # (N, 9)
     mom = np.empty((n, 9))
     neighbour_means(idx, feats, mom)  # (N, 9): E[q], E[q_i q_j] for (00, 01, 02, 11, 12, 22)
@@ -225,7 +256,8 @@ def local_pca(points: npt.ArrayLike, k: int = 50) -> LocalPCA:
     w = np.clip(symmetric_eigenvalues(cov), 0.0, None)
     tot = w.sum(axis=1)
     sigma = np.divide(w[:, 0], tot, out=np.zeros(n), where=tot > 0)
-    return LocalPCA(sigma=sigma, eigenvalues=w, covariance=cov, neighbours=idx)
+    return LocalPCA(sigma=sigma, eigenvalues=w, covariance=cov, neighbours=idx, means=m + centre,
+                    sq_distances=d2)
 
 
 def sharp_candidates(points: np.ndarray, sigma: np.ndarray, threshold: float,
