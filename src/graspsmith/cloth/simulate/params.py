@@ -84,9 +84,10 @@ class CrumpleParams:
     and left to settle on the table (z = 0). With ``recentre`` the settled cloth is then
     shifted horizontally so that its vertex centroid lies at the origin, under the camera's
     look-at point: the table is an infinite plane, so the shift is exact (the resting state
-    is the same one, moved). Without it the cloth lies where it fell, which for the large
-    towel is a median 0.57 m from the origin and up to 1.3 m (22 states of seed 200): one
-    state in four is partly or wholly outside the default camera's view.
+    is the same one, moved). Without it the cloth lies where it fell: for the large towel a
+    median 0.53 m from the origin and up to 1.3 m (50 states of seed 200), and there the
+    default camera saw fewer points than of the recentred state (median 0.86 of them;
+    fewer than 3/4 on 19 of the 50, fewer than half on 6, none on 1).
 
     Attributes:
         lift_height_range: (lo, hi) lift height of the picked vertex above the table [m].
