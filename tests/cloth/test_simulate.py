@@ -321,6 +321,8 @@ def test_recentre_setting_keeps_old_batches_resumable():
     assert "recentre" not in old["crumple"]  # as written before the option existed
     assert SimBatchCfg.from_dict(old).crumple.recentre is False
     assert SimBatchCfg.from_dict(SimBatchCfg().to_dict()) == SimBatchCfg()
+    # a hanging batch is not crumpled: its fingerprint is the one from before the option
+    assert "recentre" not in SimBatchCfg(state="hanging").to_dict()["crumple"]
     with pytest.raises(ConfigError, match="recentre"):
         CrumpleParams(recentre="yes")  # type: ignore[arg-type]
 

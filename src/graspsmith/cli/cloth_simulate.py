@@ -44,8 +44,7 @@ def _run(args: argparse.Namespace) -> int:
         cloth_type=args.cloth, seed=args.seed, state=args.state, engine=args.engine,
         resolution=args.resolution, hang_height=args.hang_height, hold=args.hold,
         camera=DepthCamera(depth_noise_std=args.depth_noise),
-        # a hanging sample is not crumpled: recentring does not apply (nor enter run.json)
-        crumple=CrumpleParams(recentre=not args.no_recentre and args.state == "crumpled"),
+        crumple=CrumpleParams(recentre=not args.no_recentre),
     )
     res = run_batch(cfg, args.out, args.num, workers=args.workers, progress=not args.no_progress)
     print(

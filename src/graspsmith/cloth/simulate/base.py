@@ -77,8 +77,8 @@ class EngineBase(ABC):
         v, t_sim = self._simulate_crumple(asset, start, params)
         info = crumple_info(self.version(), start, params, seed, t_sim, time.perf_counter() - t0)
         if params.recentre:  # exact on an infinite flat table (CrumpleParams)
-            shift = -np.asarray(v, np.float64)[:, :2].mean(axis=0)
-            v = np.asarray(v, np.float64).copy()
+            v = np.array(v, np.float64)
+            shift = -v[:, :2].mean(axis=0)
             v[:, :2] += shift
             info["recentred_by"] = shift.tolist()
         return ClothState(asset=asset, vertices=v, info=info)

@@ -67,7 +67,9 @@ class SimBatchCfg:
             anew by its lowest vertex, the classic regrasp that tends to a corner; the
             handover itself is not simulated). Recorded in ``run.json`` only when not
             ``"uniform"``, so batches made before the setting existed resume.
-        crumple: the crumple procedure.
+        crumple: the crumple procedure. Its ``recentre`` is recorded in ``run.json`` only when
+            True and the state is crumpled (a hanging sample is not crumpled), so batches made
+            before the setting existed resume with ``recentre=False``.
         camera: the depth camera of the point cloud.
     """
 
@@ -97,9 +99,11 @@ class SimBatchCfg:
     def to_dict(self) -> dict:
         d = asdict(self)
         d["camera"] = self.camera.to_dict()
-        d["crumple"] = self.crumple.to_dict()
         if self.hold == "uniform":  # the fingerprint of batches made before ``hold`` existed
             del d["hold"]
+        # likewise ``recentre``: only when it applies (a crumple) and is on
+        if not self.crumple.recentre or self.state == "hanging":
+            del d["crumple"]["recentre"]
         return d
 
     @classmethod

@@ -102,7 +102,8 @@ class CrumpleParams:
         base: the remaining material/solver settings.
         recentre: shift the settled cloth's centroid to the origin (x, y) (see above).
             Batches written before this option existed were not recentred: their
-            ``run.json`` has no ``recentre`` entry and resumes with ``recentre=False``.
+            ``run.json`` has no ``recentre`` entry and resumes with ``recentre=False``
+            (:class:`~graspsmith.cloth.simulate.batch.SimBatchCfg`).
     """
 
     lift_height_range: tuple[float, float] = (0.5, 1.0)
@@ -141,12 +142,7 @@ class CrumpleParams:
         return ClothPhysics(**d)
 
     def to_dict(self) -> dict:
-        """The fields as a dict; ``recentre`` only when True (so a batch written before the
-        option existed has the same configuration as ``recentre=False``)."""
-        d = asdict(self)
-        if not self.recentre:
-            del d["recentre"]
-        return d
+        return asdict(self)
 
 
 __all__ = ["ClothPhysics", "CrumpleParams"]
