@@ -245,6 +245,58 @@ def test_adjacent_pairing_takes_corners_that_share_an_edge(tiny_model):
     assert 0.45 <= np.linalg.norm(a - b) <= 0.85, (a, b)
 
 
+def _flat_towel_pairing(cand_vertices, gr_of):
+    """_adjacent_pair on a flat towel whose network calls exactly the corner clusters key."""
+    from graspsmith.cloth.estimate.gnn import ADJACENT_GEODESIC, _adjacent_pair
+
+    st = flat_state(make_cloth("towel", resolution=15))
+    g = mesh_graph(st.vertices, st.asset.faces)
+    key = np.zeros(len(st.vertices))
+    for ids in st.asset.clusters.values():
+        key[np.asarray(ids)] = 1.0
+    gr = np.zeros(len(st.vertices))
+    for v, x in gr_of.items():
+        gr[v] = x
+    cands = [(int(v), None) for v in cand_vertices]
+    return st, _adjacent_pair(st, g, cands, gr, key, ADJACENT_GEODESIC["towel"], 0.2)
+
+
+def test_adjacent_pair_prefers_a_grasp_near_the_adjacent_corner_to_the_diagonal_one():
+    """Corner C1 and the diagonal corner are graspable, the corners next to C1 are not: arm 1
+    goes to the accepted node nearest an adjacent corner, not to the diagonal corner (a
+    diagonal pull folds the towel in two) nor to a node elsewhere in the geodesic band."""
+    st0 = flat_state(make_cloth("towel", resolution=15))
+    rv, cl = st0.asset.rest_vertices, st0.asset.clusters
+    corner = {k: int(np.asarray(v)[np.argmax(np.linalg.norm(rv[np.asarray(v), :2], axis=1))])
+              for k, v in cl.items()}
+    a, c = corner["C1"], corner["C3"]  # diagonal
+    b = corner["C2"]
+    inside = (rv[a, :2] + rv[b, :2]) / 2 + 0.3 * (rv[c, :2] - rv[a, :2]) / np.linalg.norm(rv[c, :2] - rv[a, :2])
+    far_in_band = int(np.argmin(np.linalg.norm(rv[:, :2] - inside, axis=1)))  # ~0.5 m from C1
+    toward_b = rv[b, :2] + 0.08 * (rv[a, :2] - rv[b, :2]) / 0.7  # on the edge, 8 cm from C2
+    near_b = int(np.argmin(np.linalg.norm(rv[:, :2] - toward_b, axis=1)))
+    cands = [a, c, far_in_band, near_b]
+    st, ab = _flat_towel_pairing(cands, {a: 1.0, c: 0.95, far_in_band: 0.3, near_b: 0.05})
+    assert ab is not None
+    assert {cands[ab[0]], cands[ab[1]]} == {a, near_b}
+    # once C2 itself is accepted, it is the partner
+    st, ab = _flat_towel_pairing(cands + [b], {a: 1.0, c: 0.95, near_b: 0.05, b: 0.9})
+    assert {(cands + [b])[ab[0]], (cands + [b])[ab[1]]} == {a, b}
+
+
+def test_adjacent_pair_is_none_without_a_key_vertex_in_the_band():
+    """Only C1's own cluster is called key: nothing lies 0.45-0.85 m from a candidate."""
+    from graspsmith.cloth.estimate.gnn import ADJACENT_GEODESIC, _adjacent_pair
+
+    st = flat_state(make_cloth("towel", resolution=15))
+    g = mesh_graph(st.vertices, st.asset.faces)
+    c1 = np.asarray(st.asset.clusters["C1"])
+    key = np.zeros(len(st.vertices))
+    key[c1] = 1.0
+    cands = [(int(c1[0]), None), (int(np.asarray(st.asset.clusters["C3"])[0]), None)]
+    assert _adjacent_pair(st, g, cands, np.ones(len(key)), key, ADJACENT_GEODESIC["towel"], 0.2) is None
+
+
 def test_train_cli_writes_a_model_resumes_and_refuses_other_settings(tiny_model, tmp_path, capsys):
     _, samples_dir, _, _, _ = tiny_model
     out = tmp_path / "cli_model"

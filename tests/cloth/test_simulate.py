@@ -11,7 +11,7 @@ from graspsmith.cloth.assets import make_cloth
 from graspsmith.cloth.evaluate import coverage
 from graspsmith.cloth.simulate import ClothEngine, ClothPhysics, CrumpleParams, get_engine
 from graspsmith.cloth.simulate.batch import SimBatchCfg, run_batch, sample_seed
-from graspsmith.cloth.simulate.shared import plan_stretch, rest_geodesic
+from graspsmith.cloth.simulate.shared import min_rest_geodesic, plan_stretch, rest_geodesic
 from graspsmith.cloth.types import ClothState
 from graspsmith.errors import ConfigError, ResumeConflictError, ShapeError
 
@@ -198,6 +198,32 @@ def test_plan_stretch_limits():
     np.testing.assert_allclose(plan2.waypoints[-1], plan2.waypoints[1])
     with pytest.raises(ConfigError):
         plan_stretch(st, [np.array([a]), np.array([b])], grip, -1.0, None, 1.0, 0.05)
+
+
+def test_plan_stretch_stops_at_the_closest_held_pair():
+    """A gripper that caught two layers (a corner and a vertex near the other corner) holds
+    both: the pull stops when the closest held pair is taut, not the pair nearest the jaws
+    (the old rule tore such cloths apart in Blender: an edge at 4-6x its rest length)."""
+    t = make_cloth("towel", resolution=12)
+    flat = t.rest_vertices.copy()
+    st = ClothState(asset=t, vertices=flat)
+    a, b = int(t.clusters["C1"][0]), int(t.clusters["C2"][0])
+    others = np.delete(np.arange(len(flat)), [a, b])
+    near_b = int(others[np.argmin(np.linalg.norm(flat[others] - flat[b], axis=1))])
+    grip = flat[[a, b]]
+    plan = plan_stretch(st, [np.array([a, near_b]), np.array([b])], grip, 0.5, None, 1.0, 0.05)
+    np.testing.assert_allclose(plan.rest_length, np.linalg.norm(flat[near_b] - flat[b]))
+    assert plan.rest_length < 0.2 * np.linalg.norm(flat[a] - flat[b])
+    # the gripper pair is already wider than 1.05 x the closest pair: no pull at all
+    np.testing.assert_allclose(plan.waypoints[-1], plan.waypoints[1])
+
+
+def test_min_rest_geodesic_is_the_brute_force_minimum():
+    s = make_cloth("tshirt")
+    rng = np.random.default_rng(3)
+    a, b = rng.choice(len(s.rest_vertices), 4, replace=False), rng.choice(len(s.rest_vertices), 3, replace=False)
+    brute = min(rest_geodesic(s, int(i), int(j)) for i in a for j in b)
+    np.testing.assert_allclose(min_rest_geodesic(s, a, b), brute)
 
 
 def test_sample_seed_is_deterministic_and_distinct():

@@ -323,6 +323,11 @@ ADJACENT_GEODESIC: dict[str, tuple[float, float]] = {
     "towel_large": (0.45, 1.1),
 }
 PAIR_RULES: tuple[str, ...] = ("separation", "adjacent")
+#: Default ``screen_top`` per input mode. On 40 held-out large towels (mesh model, adjacent
+#: pairing) 30 nodes gave two grasps that pass the checker in 88 % of the states and 100
+#: in 100 % (393 -> 615 ms per prediction); for the point-cloud model 30 and 100 both gave
+#: 97 % (70 -> 315 ms), so it keeps 30.
+SCREEN_TOP: dict[str, int] = {"mesh": 100, "pointcloud": 30}
 
 
 def _mesh_geodesics(state, sources: np.ndarray) -> np.ndarray:
@@ -338,6 +343,43 @@ def _mesh_geodesics(state, sources: np.ndarray) -> np.ndarray:
     w = np.linalg.norm(v[e[:, 0]] - v[e[:, 1]], axis=1)
     A = sp.coo_matrix((w, (e[:, 0], e[:, 1])), shape=(len(v), len(v))).tocsr()
     return dijkstra(A, directed=False, indices=sources)
+
+
+#: Length scale [m] of "near the adjacent corner" in :func:`_adjacent_pair`.
+ADJACENT_SIGMA = 0.05
+
+
+def _adjacent_pair(state, g: NodeGraph, cands: list, gr: np.ndarray, key: np.ndarray,
+                   band: tuple[float, float], min_separation: float) -> tuple[int, int] | None:
+    """Indices into ``cands`` of the pair for ``pair="adjacent"`` (mesh mode), or None.
+
+    Arm ``a`` should hold a corner and arm ``b`` a corner that shares an edge with it, or, when
+    that corner has no accepted grasp (occluded, or under another layer), the accepted node
+    nearest to it. So over ordered candidate pairs at least ``min_separation`` apart this
+    maximises ``gr[a] + A(a, b)`` with ``A(a, b) = max_c key[c] exp(-geo(b, c) / sigma)``
+    over the vertices ``c`` the network calls key-cluster vertices (``key > 0.5``, occluded
+    ones included) whose geodesic from ``a`` lies in ``band``; ``geo`` is the distance along
+    the deformed mesh, ``sigma`` :data:`ADJACENT_SIGMA`. ``A`` is 1 when ``b`` is on such a
+    corner and falls off as it lies farther from it. None when no key vertex is in ``band``
+    of any candidate.
+    """
+    ids = np.array([i for i, _ in cands])
+    geo = _mesh_geodesics(state, g.vertex_ids[ids])  # (C, V), over the mesh's vertices
+    kv = np.flatnonzero(key > 0.5)  # node = vertex in mesh mode
+    if len(kv) == 0:
+        return None
+    gk = geo[:, g.vertex_ids[kv]]  # (C, K)
+    in_band = (gk >= band[0]) & (gk <= band[1])  # key vertex k is adjacent-corner-like for a
+    near = key[kv][None, :] * np.exp(-gk / ADJACENT_SIGMA)  # (C, K): b near key vertex k
+    # A[a, b] = max_k in_band[a, k] * near[b, k]
+    A = np.max(np.where(in_band[:, None, :], near[None, :, :], 0.0), axis=2)  # (C, C)
+    hd = np.linalg.norm(g.positions[ids, None, :2] - g.positions[None, ids, :2], axis=-1)
+    ok = (hd >= min_separation) & in_band.any(axis=1)[:, None] & (A > 0.0)
+    if not ok.any():
+        return None
+    tot = np.where(ok, gr[ids][:, None] + A, -np.inf)
+    ia, ib = np.unravel_index(int(np.argmax(tot)), tot.shape)
+    return int(ia), int(ib)
 
 
 def graspability(est: GNNEstimator, prob: np.ndarray, score: np.ndarray) -> np.ndarray:
@@ -369,7 +411,7 @@ def _screen(est: GNNEstimator, state, point_cloud, gripper, table_z: float):
 
 def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: float = 0.0,
                    min_separation: float = 0.2, grasp_depth: float = 0.003,
-                   screen_gripper=None, screen_top: int = 30,
+                   screen_gripper=None, screen_top: int | None = None,
                    pair: str = "separation") -> GNNGrasp:
     """Two grasp poses from a model (module docstring).
 
@@ -387,12 +429,14 @@ def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: flo
             the grasp checker on its input mesh; a point-cloud model with
             :func:`~graspsmith.cloth.estimate.free_space.camera_screen` on the camera's depth
             (camera only). None: the plain estimator.
-        screen_top: nodes considered by screening and pairing.
+        screen_top: nodes considered by screening and pairing (None:
+            :data:`SCREEN_TOP` of the model's input mode).
         pair: ``"separation"``: arm 0 the best node, arm 1 the best node at least
-            ``min_separation`` away; ``"adjacent"`` (mesh mode, towels): the best-scoring pair
-            among the ``screen_top`` best nodes whose distance along the mesh lies in
-            :data:`ADJACENT_GEODESIC` (two corners sharing an edge: pulling them apart
-            opens the towel; a diagonal pair does not), else as ``"separation"``.
+            ``min_separation`` away; ``"adjacent"`` (mesh mode, towels): arm 0 on a corner,
+            arm 1 on a corner at a distance along the mesh in :data:`ADJACENT_GEODESIC` (two
+            corners sharing an edge: pulling them apart opens the towel; a diagonal pair
+            does not), or as near it as an accepted grasp gets (:func:`_adjacent_pair`),
+            among the ``screen_top`` best nodes; else as ``"separation"``.
     Raises:
         ModelFileError: the state is of another cloth type than the model's.
         ConfigError: adjacent pairing without a mesh-mode model and state, mesh screening
@@ -408,6 +452,10 @@ def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: flo
         raise ConfigError("adjacent pairing needs a mesh-mode model and the cloth state")
     if screen_gripper is not None and est.input_mode == "mesh" and state is None:
         raise ConfigError("collision screening of a mesh-mode model needs the cloth state")
+    if screen_top is None:
+        screen_top = SCREEN_TOP[est.input_mode]
+    if int(screen_top) < 1:
+        raise ConfigError(f"screen_top must be >= 1, got {screen_top!r}")
     g = graph_for(est, state, point_cloud, table_z)
     prob, score, d = run_network(est, g)
     gr = graspability(est, prob, score)
@@ -444,15 +492,11 @@ def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: flo
                 nodes, poses = [i0, i1], [p0, _pose_at(g, i1, d[i1], table_z, grasp_depth)]
     band = ADJACENT_GEODESIC.get(est.cloth_type)
     if pair == "adjacent" and band is not None and len(cands) >= 2:
-        ids = np.array([i for i, _ in cands])
-        geo = _mesh_geodesics(state, g.vertex_ids[ids])[:, g.vertex_ids[ids]]  # (C, C)
-        hd = np.linalg.norm(g.positions[ids, None, :2] - g.positions[None, ids, :2], axis=-1)
-        ok = (geo >= band[0]) & (geo <= band[1]) & (hd >= min_separation)
-        ok = np.triu(ok, 1)
-        if ok.any():
-            tot = np.where(ok, gr[ids][:, None] + gr[ids][None, :], -np.inf)
-            ia, ib = np.unravel_index(int(np.argmax(tot)), tot.shape)
-            nodes, poses = [int(ids[ia]), int(ids[ib])], [cands[ia][1], cands[ib][1]]
+        key = 1.0 - prob[:, est.groups.index("G_none")]  # (V,) P(key-cluster vertex)
+        ab = _adjacent_pair(state, g, cands, gr, key, band, min_separation)
+        if ab is not None:
+            ia, ib = ab
+            nodes, poses = [int(cands[ia][0]), int(cands[ib][0])], [cands[ia][1], cands[ib][1]]
     labels = tuple(est.groups[int(np.argmax(prob[i, 1:])) + 1] for i in nodes)
     return GNNGrasp(poses=(poses[0], poses[1]), target_vertices=g.vertex_ids[nodes].copy(),
                     nodes=np.array(nodes), labels=(labels[0], labels[1]), graspability=gr)
@@ -460,9 +504,11 @@ def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: flo
 
 __all__ = [
     "ADJACENT_GEODESIC",
+    "ADJACENT_SIGMA",
     "MODEL_FORMAT",
     "MODEL_FORMAT_VERSION",
     "PAIR_RULES",
+    "SCREEN_TOP",
     "GNNCfg",
     "GNNEstimator",
     "GNNGrasp",

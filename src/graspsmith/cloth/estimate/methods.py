@@ -94,7 +94,8 @@ class GNNMethod:
         screen: collision-aware choice on the model's own input (the mesh, or the camera's
             free space for point-cloud models; :func:`~graspsmith.cloth.estimate.gnn.predict_grasps`):
             a variant, reported apart.
-        screen_top: nodes considered by screening and adjacent pairing.
+        screen_top: nodes considered by screening and adjacent pairing (None: the model's
+            input mode's :data:`~graspsmith.cloth.estimate.gnn.SCREEN_TOP`).
         pair: how the two grasps are paired (``"separation"`` or ``"adjacent"``, mesh models;
             :func:`~graspsmith.cloth.estimate.gnn.predict_grasps`).
         point_cloud: the sample's point cloud (set by the runner; used by point-cloud models).
@@ -108,7 +109,7 @@ class GNNMethod:
     grasp_depth: float = 0.003
     screen: bool = False
     pair: str = "separation"
-    screen_top: int = 30
+    screen_top: int | None = None
     point_cloud: object | None = None
     camera: object | None = None
     name: str = field(default="gnn", init=False)

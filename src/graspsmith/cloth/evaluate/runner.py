@@ -9,9 +9,10 @@ One **trial** per stored sample (a crumpled cloth state):
    vertices;
 3. if **both** grasps succeed, the captured vertices are pinned to two grippers and the
    engine lifts them to ``lift_height``, pulls them apart up to ``stretch_width`` (the
-   engine also stops at the rest distance between the grasped points times
-   ``1 + max_tension_strain``) and lets the cloth settle for ``settle_time``; coverage is the
-   area projected onto the vertical plane through the two grippers / flat area;
+   engine also stops at the rest distance times ``1 + max_tension_strain`` of the closest
+   pair of vertices held by the two grippers: a gripper that caught two layers holds both)
+   and lets the cloth settle for ``settle_time``; coverage is the area projected onto the
+   vertical plane through the two grippers / flat area;
 4. if **either** grasp fails the robot does not lift (a one-armed lift does not unfold a
    cloth; the thesis counts such trials with the cloth as it lies), and the trial's coverage
    is that of the unstretched state projected onto the table (``coverage = coverage_before``,
@@ -49,6 +50,7 @@ from graspsmith.cloth.evaluate.metrics import compute_metrics
 from graspsmith.cloth.evaluate.records import EvalReport, EvalSample, TrialRecord
 from graspsmith.cloth.evaluate.trial import run_trial
 from graspsmith.cloth.evaluate.trial_io import load_record, safe_id, write_outputs
+from graspsmith.cloth.simulate.shared import STRETCH_STOP
 from graspsmith.data.atomic import atomic_write_json, prepare_run_dir
 from graspsmith.errors import GraspsmithError
 
@@ -73,7 +75,8 @@ def evaluate(method: GraspMethod, samples: Iterable[EvalSample], cfg: EvalCfg,
     Raises:
         ResumeConflictError: ``out`` holds a run with a different configuration or method.
     """
-    run_cfg = {"method": method.name, "method_config": _method_config(method), **cfg.to_dict()}
+    run_cfg = {"method": method.name, "method_config": _method_config(method), **cfg.to_dict(),
+               "stretch_stop": STRETCH_STOP}
     run_cfg.pop("render", None)  # pictures and the trial count do not change results
     run_cfg.pop("max_trials", None)
     out_path: Path | None = None

@@ -27,6 +27,10 @@ MAX_ABS_COORD = 5.0
 MAX_EDGE_STRETCH = 4.0
 #: Lowest z a vertex may reach before the sim counts as fallen through the table [m].
 MIN_Z = -0.03
+#: The stretch's stop rule (:func:`plan_stretch`), recorded in an evaluation's ``run.json`` so
+#: that a report made under another rule is never resumed. Until 2026-12-15 the pull stopped
+#: at the rest distance of the two held vertices nearest the grippers.
+STRETCH_STOP = "closest held pair"
 
 
 def check_finite_state(asset: ClothAsset, vertices: np.ndarray, edges: np.ndarray | None = None) -> str:
@@ -89,7 +93,8 @@ class StretchPlan:
         times: (K,) times of the waypoints [s], starting at 0.
         end_time: total simulated time including the settle phase [s].
         target_width: the stop distance between the grippers [m].
-        rest_length: rest geodesic between the two held vertices nearest the grippers [m].
+        rest_length: the shortest rest geodesic between a vertex held by one gripper and one
+            held by the other (:func:`min_rest_geodesic`) [m].
     """
 
     waypoints: np.ndarray
@@ -97,6 +102,32 @@ class StretchPlan:
     end_time: float
     target_width: float
     rest_length: float
+
+
+def min_rest_geodesic(asset: ClothAsset, a: np.ndarray, b: np.ndarray) -> float:
+    """Shortest :func:`rest_geodesic` [m] between any vertex of ``a`` and any of ``b``.
+
+    This is the tension limit of a two-gripper pull: a gripper whose jaws caught two layers
+    (say a corner and a fold from the middle of the cloth) holds both, so the cloth between
+    the *closest* held pair is the first to go taut. Pairs are tried in increasing straight
+    rest distance (a lower bound of the geodesic) and the search stops once that bound
+    exceeds the best geodesic found, so a convex cloth costs one :func:`rest_geodesic` call.
+
+    Args:
+        asset: the cloth (rest shape).
+        a, b: (k_a,), (k_b,) int held vertices of the two grippers.
+    """
+    a = np.asarray(a, np.int64).reshape(-1)
+    b = np.asarray(b, np.int64).reshape(-1)
+    rv = asset.rest_vertices
+    straight = np.linalg.norm(rv[a][:, None, :2] - rv[b][None, :, :2], axis=-1)  # (k_a, k_b)
+    best = math.inf
+    for flat in np.argsort(straight, axis=None, kind="stable"):
+        i, j = np.unravel_index(int(flat), straight.shape)
+        if straight[i, j] >= best:
+            break
+        best = min(best, rest_geodesic(asset, int(a[i]), int(b[j])))
+    return float(best)
 
 
 def validate_pins(state: ClothState, pins: list[np.ndarray], grip_positions: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
@@ -142,8 +173,7 @@ def plan_stretch(
         raise ConfigError(f"stretch_width must be > 0 [m] or None, got {stretch_width!r}")
     if not (0 <= max_tension_strain < 1):
         raise ConfigError(f"max_tension_strain must be in [0, 1), got {max_tension_strain!r}")
-    rep = [int(p[np.argmin(np.linalg.norm(state.vertices[p] - grip[k], axis=1))]) for k, p in enumerate(pins)]
-    rest_len = rest_geodesic(state.asset, rep[0], rep[1])
+    rest_len = min_rest_geodesic(state.asset, pins[0], pins[1])
     target = rest_len * (1.0 + max_tension_strain)
     if stretch_width is not None:
         target = min(target, float(stretch_width))
@@ -317,6 +347,7 @@ __all__ = [
     "MAX_ABS_COORD",
     "MAX_EDGE_STRETCH",
     "MIN_Z",
+    "STRETCH_STOP",
     "CrumpleStart",
     "StretchPlan",
     "check_finite_state",
@@ -326,6 +357,7 @@ __all__ = [
     "guarded_stretch",
     "hang_info",
     "hang_start",
+    "min_rest_geodesic",
     "plan_stretch",
     "rest_geodesic",
     "rng_for",
