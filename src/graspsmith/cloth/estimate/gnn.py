@@ -323,10 +323,10 @@ ADJACENT_GEODESIC: dict[str, tuple[float, float]] = {
     "towel_large": (0.45, 1.1),
 }
 PAIR_RULES: tuple[str, ...] = ("separation", "adjacent")
-#: Default ``screen_top`` per input mode. On 40 held-out large towels (mesh model, adjacent
-#: pairing) 30 nodes gave two grasps that pass the checker in 88 % of the states and 100
-#: in 100 % (393 -> 615 ms per prediction); for the point-cloud model 30 and 100 both gave
-#: 97 % (70 -> 315 ms), so it keeps 30.
+#: Default ``screen_top`` per input mode (``benchmarks/cloth_screen_top.py``, 40 held-out
+#: large towels). Mesh model, adjacent pairing: with 30 nodes both grasps pass the checker in
+#: 88 % of the states, with 100 in 100 % (113 -> 354 CPU ms per prediction). Point-cloud
+#: model: 97 % with either (39 -> 82 ms), so it keeps 30.
 SCREEN_TOP: dict[str, int] = {"mesh": 100, "pointcloud": 30}
 
 
