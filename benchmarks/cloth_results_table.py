@@ -28,7 +28,8 @@ def main() -> None:
         if name == "pca":
             name = f"pca (threshold {mc.get('threshold')})"
         elif name == "gnn":
-            name = f"gnn {mc.get('model', '')}" + (" + screen" if mc.get("screen") else "")
+            name = (f"gnn {mc.get('model', '')}" + (" + screen" if mc.get("screen") else "")
+                    + (" + adjacent pairing" if mc.get("pair") == "adjacent" else ""))
 
         def f(x):
             return "n/a" if x is None else f"{x:.2f}"

@@ -11,7 +11,7 @@ from graspsmith.cloth.assets import make_cloth
 from graspsmith.cloth.evaluate import coverage
 from graspsmith.cloth.simulate import ClothEngine, ClothPhysics, CrumpleParams, get_engine
 from graspsmith.cloth.simulate.batch import SimBatchCfg, run_batch, sample_seed
-from graspsmith.cloth.simulate.shared import min_rest_geodesic, plan_stretch, rest_geodesic
+from graspsmith.cloth.simulate.shared import plan_stretch, rest_geodesic, rest_geodesics
 from graspsmith.cloth.types import ClothState
 from graspsmith.errors import ConfigError, ResumeConflictError, ShapeError
 
@@ -200,30 +200,63 @@ def test_plan_stretch_limits():
         plan_stretch(st, [np.array([a]), np.array([b])], grip, -1.0, None, 1.0, 0.05)
 
 
-def test_plan_stretch_stops_at_the_closest_held_pair():
-    """A gripper that caught two layers (a corner and a vertex near the other corner) holds
-    both: the pull stops when the closest held pair is taut, not the pair nearest the jaws
-    (the old rule tore such cloths apart in Blender: an edge at 4-6x its rest length)."""
+def _towel_corners():
     t = make_cloth("towel", resolution=12)
     flat = t.rest_vertices.copy()
-    st = ClothState(asset=t, vertices=flat)
     a, b = int(t.clusters["C1"][0]), int(t.clusters["C2"][0])
     others = np.delete(np.arange(len(flat)), [a, b])
-    near_b = int(others[np.argmin(np.linalg.norm(flat[others] - flat[b], axis=1))])
-    grip = flat[[a, b]]
+
+    def nearest(x):
+        return int(others[np.argmin(np.linalg.norm(flat[others, :2] - x, axis=1))])
+
+    return t, flat, a, b, nearest
+
+
+def test_plan_stretch_stops_when_a_second_layer_in_the_jaws_goes_taut():
+    """A gripper that caught two layers (corner C1 and, under it, cloth from near C2) holds
+    both: the pull stops when that pair is taut. The rule of the pair nearest the jaws
+    pulled on and tore such cloths in Blender (an edge at 4-6x its rest length)."""
+    t, flat, a, b, nearest = _towel_corners()
+    near_b = nearest(flat[b, :2] + 0.15 * (flat[a, :2] - flat[b, :2]) / np.linalg.norm(flat[a, :2] - flat[b, :2]))
+    folded = flat.copy()
+    folded[near_b] = flat[a] + [0.0, 0.0, 0.004]  # folded under the corner, inside the jaws
+    st = ClothState(asset=t, vertices=folded)
+    grip = folded[[a, b]]
     plan = plan_stretch(st, [np.array([a, near_b]), np.array([b])], grip, 0.5, None, 1.0, 0.05)
     np.testing.assert_allclose(plan.rest_length, np.linalg.norm(flat[near_b] - flat[b]))
-    assert plan.rest_length < 0.2 * np.linalg.norm(flat[a] - flat[b])
-    # the gripper pair is already wider than 1.05 x the closest pair: no pull at all
+    # the pair (near_b, b) is ~0.55 m apart in the crumpled state, 0.105 m at rest: no pull
     np.testing.assert_allclose(plan.waypoints[-1], plan.waypoints[1])
 
 
-def test_min_rest_geodesic_is_the_brute_force_minimum():
+def test_plan_stretch_is_not_shortened_by_neighbours_held_in_the_same_layer():
+    """Vertices beside the targets in the same layer move with their gripper: the stop is
+    where the inner pair reaches 1.05 x its own rest distance, not where the *grippers* are
+    1.05 x that distance apart."""
+    t, flat, a, b, nearest = _towel_corners()
+    st = ClothState(asset=t, vertices=flat)
+    grip = flat[[a, b]]
+    one = plan_stretch(st, [np.array([a]), np.array([b])], grip, 0.5, None, 1.0, 0.05)
+    toward = (flat[b, :2] - flat[a, :2]) / np.linalg.norm(flat[b, :2] - flat[a, :2])
+    a2, b2 = nearest(flat[a, :2] + 0.03 * toward), nearest(flat[b, :2] - 0.03 * toward)
+    two = plan_stretch(st, [np.array([a, a2]), np.array([b, b2])], grip, 0.5, None, 1.0, 0.05)
+    sep = np.linalg.norm(flat[a2] - flat[b2])
+    assert sep < np.linalg.norm(flat[a] - flat[b]) - 0.05
+    w1, w2 = (np.linalg.norm(np.diff(p.waypoints[-1, :, :2], axis=0)) for p in (one, two))
+    np.testing.assert_allclose(w1, 1.05 * np.linalg.norm(flat[a] - flat[b]))
+    # the inner pair (on the same edge line) goes taut after 5 % of its own length, a few mm
+    # before the corners would
+    dab = np.linalg.norm(flat[a] - flat[b])
+    np.testing.assert_allclose(w2, dab + 0.05 * sep, rtol=1e-9)
+    assert w2 > 1.05 * sep + 0.1  # the shortest-rest-distance rule would stop 12 cm earlier
+
+
+def test_rest_geodesics_match_the_single_pair_rule():
     s = make_cloth("tshirt")
     rng = np.random.default_rng(3)
     a, b = rng.choice(len(s.rest_vertices), 4, replace=False), rng.choice(len(s.rest_vertices), 3, replace=False)
-    brute = min(rest_geodesic(s, int(i), int(j)) for i in a for j in b)
-    np.testing.assert_allclose(min_rest_geodesic(s, a, b), brute)
+    brute = np.array([[rest_geodesic(s, int(i), int(j)) for j in b] for i in a])
+    np.testing.assert_allclose(rest_geodesics(s, a, b), brute)
+    assert (rest_geodesics(s, a, b) > 0).all()
 
 
 def test_sample_seed_is_deterministic_and_distinct():

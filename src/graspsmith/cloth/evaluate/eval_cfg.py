@@ -18,8 +18,8 @@ class EvalCfg:
         lift_height: gripper height above the table after the lift [m].
         stretch_width: max distance between the grippers when pulling apart [m].
         settle_time: hold time after the stretch [s].
-        max_tension_strain: the engine stops pulling at rest distance x (1 + this), for the
-            closest pair of vertices held by the two grippers.
+        max_tension_strain: the engine stops pulling when a pair of vertices held by the two
+            grippers is at its rest distance x (1 + this).
         coverage_resolution: raster pixel side of the coverage [m].
         table_z: table top height [m].
         gripper: both arms' gripper.

@@ -25,7 +25,7 @@ the simulator held that one vertex still at ``(0, 0, height)``). A trial in this
 4. If it holds, the engine's lift-and-stretch runs from the hanging state, as on the table:
    both grippers rise to one height, ``max(EvalCfg.lift_height, the held vertex's height)``,
    then pull apart along their horizontal line up to ``stretch_width`` or the tension limit
-   (closest held pair's rest distance x ``1 + max_tension_strain``), and hold for
+   (until a held pair is at its rest distance x ``1 + max_tension_strain``), and hold for
    ``settle_time``. Coverage is the
    unfolded-area ratio on the vertical plane through the two grippers.
 5. If it fails, the cloth keeps hanging from arm 0; the trial's coverage is that of the

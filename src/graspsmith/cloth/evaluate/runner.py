@@ -9,8 +9,9 @@ One **trial** per stored sample (a crumpled cloth state):
    vertices;
 3. if **both** grasps succeed, the captured vertices are pinned to two grippers and the
    engine lifts them to ``lift_height``, pulls them apart up to ``stretch_width`` (the
-   engine also stops at the rest distance times ``1 + max_tension_strain`` of the closest
-   pair of vertices held by the two grippers: a gripper that caught two layers holds both)
+   engine also stops when a pair of vertices held by the two grippers, each carried by its
+   gripper, is at its rest distance times ``1 + max_tension_strain``: a gripper that caught
+   two layers holds both)
    and lets the cloth settle for ``settle_time``; coverage is the area projected onto the
    vertical plane through the two grippers / flat area;
 4. if **either** grasp fails the robot does not lift (a one-armed lift does not unfold a

@@ -6,10 +6,10 @@ A backend turns a flat :class:`~graspsmith.cloth.types.ClothAsset` into simulate
 * :meth:`ClothEngine.hang` - the cloth hanging from one held vertex;
 * :meth:`ClothEngine.grasp_lift_stretch` - two grippers hold vertex sets (attached, not by
   friction), lift to ``lift_height``, move apart horizontally along the line between them
-  until their distance reaches ``stretch_width`` or the shortest rest geodesic between the
-  held sets (any vertex of one, any of the other: a gripper that caught two layers holds
-  both) times ``1 + max_tension_strain`` (whichever is smaller), then hold still for
-  ``settle_time``.
+  until their distance reaches ``stretch_width`` or a held pair (a vertex of one set and one
+  of the other, each carried rigidly by its gripper; a gripper that caught two layers holds
+  both) is at its rest geodesic times ``1 + max_tension_strain`` (whichever comes first),
+  then hold still for ``settle_time``.
 
 World frame: z up, table top at z = 0 (collision on). Units: m, s, kg.
 

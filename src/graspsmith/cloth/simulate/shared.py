@@ -30,7 +30,7 @@ MIN_Z = -0.03
 #: The stretch's stop rule (:func:`plan_stretch`), recorded in an evaluation's ``run.json`` so
 #: that a report made under another rule is never resumed. Until 2026-12-15 the pull stopped
 #: at the rest distance of the two held vertices nearest the grippers.
-STRETCH_STOP = "closest held pair"
+STRETCH_STOP = "first held pair taut"
 
 
 def check_finite_state(asset: ClothAsset, vertices: np.ndarray, edges: np.ndarray | None = None) -> str:
@@ -62,25 +62,66 @@ def rest_geodesic(asset: ClothAsset, a: int, b: int) -> float:
     The straight segment when it lies inside the cloth (tested by vertical rays on the
     flat mesh), else the shortest path along mesh edges (an upper bound, <= ~8 % long).
     """
+    return float(rest_geodesics(asset, np.array([a]), np.array([b]))[0, 0])
+
+
+def rest_geodesics(asset: ClothAsset, a: np.ndarray, b: np.ndarray, n_probe: int = 64) -> np.ndarray:
+    """(k_a, k_b) :func:`rest_geodesic` between every vertex of ``a`` and every one of ``b``
+    [m], with one ray cast for all the straight segments and one Dijkstra for the rest."""
     from graspsmith.geometry.raycast import RayCaster
 
-    pa, pb = asset.rest_vertices[a], asset.rest_vertices[b]
-    t = np.linspace(0.0, 1.0, 64)[:, None]
-    pts = pa + t * (pb - pa)
-    flat = asset.rest_vertices.copy()
+    a = np.asarray(a, np.int64).reshape(-1)
+    b = np.asarray(b, np.int64).reshape(-1)
+    rv = np.asarray(asset.rest_vertices, np.float64)
+    pa, pb = rv[a][:, None, None, :], rv[b][None, :, None, :]  # (ka, 1, 1, 3), (1, kb, 1, 3)
+    t = np.linspace(0.0, 1.0, n_probe)[None, None, :, None]
+    pts = (pa + t * (pb - pa)).reshape(-1, 3)  # (ka kb n_probe, 3)
+    flat = rv.copy()
     flat[:, 2] = 0.0
     # shrink the probes 0.1 mm towards the centroid so edge-lying segments count as inside
     c = flat.mean(axis=0)
     probes = pts + 1e-4 * (c - pts) / np.maximum(np.linalg.norm(c - pts, axis=1, keepdims=True), 1e-12)
     origins = probes + np.array([0.0, 0.0, 1.0])
-    face, _ = RayCaster(flat, asset.faces).first_hit(origins, np.tile([0.0, 0.0, -1.0], (len(t), 1)))
-    if (face >= 0).all():
-        return float(np.linalg.norm(pb - pa))
-    e = mesh_edges(asset.faces)
-    w = np.linalg.norm(flat[e[:, 0]] - flat[e[:, 1]], axis=1)
-    n = len(flat)
-    g = coo_matrix((np.r_[w, w], (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])), shape=(n, n))
-    return float(dijkstra(g.tocsr(), indices=a)[b])
+    face, _ = RayCaster(flat, asset.faces).first_hit(origins, np.tile([0.0, 0.0, -1.0], (len(pts), 1)))
+    inside = (face >= 0).reshape(len(a), len(b), n_probe).all(axis=2)
+    out = np.linalg.norm(rv[a][:, None, :] - rv[b][None, :, :], axis=-1)
+    if not inside.all():
+        e = mesh_edges(asset.faces)
+        w = np.linalg.norm(flat[e[:, 0]] - flat[e[:, 1]], axis=1)
+        n = len(flat)
+        g = coo_matrix((np.r_[w, w], (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])), shape=(n, n))
+        path = dijkstra(g.tocsr(), indices=a)[:, b]  # (ka, kb)
+        out = np.where(inside, out, path)
+    return out
+
+
+def pull_until_taut(rest: np.ndarray, pos0: np.ndarray, pos1: np.ndarray, u: np.ndarray,
+                    max_tension_strain: float) -> tuple[float, int, int]:
+    """How far two grippers may move apart along ``u`` before a held pair goes taut.
+
+    Each gripper carries its held vertices rigidly (they are attached), so the pair (i, j)
+    is ``pos1[j] - pos0[i] + s u`` apart after an extra separation ``s``; it is taut at
+    ``rest[i, j] (1 + max_tension_strain)``. A gripper that caught two layers (a corner and a
+    fold from elsewhere) holds both, so the first pair to go taut stops the pull, not the pair
+    nearest the jaws.
+
+    Args:
+        rest: (k0, k1) rest geodesics [m] (:func:`rest_geodesics`).
+        pos0, pos1: (k0, 3), (k1, 3) held vertices where the pull starts (after the lift) [m].
+        u: (3,) unit pull direction of gripper 1 relative to gripper 0.
+        max_tension_strain: allowed strain of the taut pair.
+    Returns:
+        ``(s, i, j)``: the extra separation [m] (>= 0) and the pair that limits it.
+    """
+    d = pos1[None, :, :] - pos0[:, None, :]  # (k0, k1, 3)
+    L = rest * (1.0 + max_tension_strain)
+    du = d @ u
+    dd = np.einsum("ijk,ijk->ij", d, d)
+    # |d + s u| = L  <=>  s = -(d.u) + sqrt((d.u)^2 - |d|^2 + L^2); a pair already at L stays
+    s = np.where(dd < L * L, -du + np.sqrt(np.maximum(du * du - dd + L * L, 0.0)), 0.0)
+    s = np.maximum(s, 0.0)
+    i, j = np.unravel_index(int(np.argmin(s)), s.shape)
+    return float(s[i, j]), int(i), int(j)
 
 
 @dataclass(frozen=True)
@@ -93,8 +134,8 @@ class StretchPlan:
         times: (K,) times of the waypoints [s], starting at 0.
         end_time: total simulated time including the settle phase [s].
         target_width: the stop distance between the grippers [m].
-        rest_length: the shortest rest geodesic between a vertex held by one gripper and one
-            held by the other (:func:`min_rest_geodesic`) [m].
+        rest_length: rest geodesic of the held pair that goes taut first
+            (:func:`pull_until_taut`) [m].
     """
 
     waypoints: np.ndarray
@@ -102,32 +143,6 @@ class StretchPlan:
     end_time: float
     target_width: float
     rest_length: float
-
-
-def min_rest_geodesic(asset: ClothAsset, a: np.ndarray, b: np.ndarray) -> float:
-    """Shortest :func:`rest_geodesic` [m] between any vertex of ``a`` and any of ``b``.
-
-    This is the tension limit of a two-gripper pull: a gripper whose jaws caught two layers
-    (say a corner and a fold from the middle of the cloth) holds both, so the cloth between
-    the *closest* held pair is the first to go taut. Pairs are tried in increasing straight
-    rest distance (a lower bound of the geodesic) and the search stops once that bound
-    exceeds the best geodesic found, so a convex cloth costs one :func:`rest_geodesic` call.
-
-    Args:
-        asset: the cloth (rest shape).
-        a, b: (k_a,), (k_b,) int held vertices of the two grippers.
-    """
-    a = np.asarray(a, np.int64).reshape(-1)
-    b = np.asarray(b, np.int64).reshape(-1)
-    rv = asset.rest_vertices
-    straight = np.linalg.norm(rv[a][:, None, :2] - rv[b][None, :, :2], axis=-1)  # (k_a, k_b)
-    best = math.inf
-    for flat in np.argsort(straight, axis=None, kind="stable"):
-        i, j = np.unravel_index(int(flat), straight.shape)
-        if straight[i, j] >= best:
-            break
-        best = min(best, rest_geodesic(asset, int(a[i]), int(b[j])))
-    return float(best)
 
 
 def validate_pins(state: ClothState, pins: list[np.ndarray], grip_positions: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
@@ -163,7 +178,8 @@ def plan_stretch(
         lift_height: gripper height above the table after the lift [m].
         stretch_width: max gripper distance [m]; None for the tension limit only.
         settle_time: hold time at the end [s].
-        max_tension_strain: stop at ``rest_length * (1 + strain)``.
+        max_tension_strain: stop when a held pair is at its rest geodesic x (1 + strain)
+            (:func:`pull_until_taut`).
         speed: gripper speed [m/s].
     """
     for name, v in (("lift_height", lift_height), ("settle_time", settle_time)):
@@ -173,16 +189,21 @@ def plan_stretch(
         raise ConfigError(f"stretch_width must be > 0 [m] or None, got {stretch_width!r}")
     if not (0 <= max_tension_strain < 1):
         raise ConfigError(f"max_tension_strain must be in [0, 1), got {max_tension_strain!r}")
-    rest_len = min_rest_geodesic(state.asset, pins[0], pins[1])
-    target = rest_len * (1.0 + max_tension_strain)
-    if stretch_width is not None:
-        target = min(target, float(stretch_width))
     lifted = grip.copy()
     lifted[:, 2] = lift_height
     t_lift = max(0.2, float(np.abs(lifted[:, 2] - grip[:, 2]).max()) / speed)
     d = lifted[1, :2] - lifted[0, :2]
     dist = float(np.linalg.norm(d))
     u = d / dist if dist > 1e-6 else np.array([1.0, 0.0])
+    a, b = (np.asarray(p, np.int64).reshape(-1) for p in pins)
+    verts = np.asarray(state.vertices, np.float64)
+    rest = rest_geodesics(state.asset, a, b)
+    s_taut, i, j = pull_until_taut(rest, verts[a] + (lifted[0] - grip[0]), verts[b] + (lifted[1] - grip[1]),
+                                   np.array([u[0], u[1], 0.0]), max_tension_strain)
+    rest_len = float(rest[i, j])
+    target = dist + s_taut
+    if stretch_width is not None:
+        target = min(target, float(stretch_width))
     stretched = lifted.copy()
     extra = max(0.0, target - dist)
     stretched[0, :2] -= 0.5 * extra * u
@@ -357,9 +378,10 @@ __all__ = [
     "guarded_stretch",
     "hang_info",
     "hang_start",
-    "min_rest_geodesic",
     "plan_stretch",
+    "pull_until_taut",
     "rest_geodesic",
+    "rest_geodesics",
     "rng_for",
     "state_physics",
     "validate_pins",
