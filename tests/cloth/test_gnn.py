@@ -415,3 +415,35 @@ def test_subnormal_weights_are_zeroed_on_load(tiny_model, tmp_path):
     assert float(w) == 0.0
     tiny = torch.finfo(torch.float32).tiny
     assert all(not bool(((v.abs() < tiny) & (v != 0)).any()) for v in est.network.state_dict().values())
+
+
+def test_mesh_screen_refuses_a_grasp_that_also_holds_another_layer():
+    """A corner grasp passes the mesh screen on a flat towel; with a vertex from 0.4 m away
+    folded in under the corner, the same grasp still holds but would hold two layers (the
+    pull would stop when the second goes taut), so the screen refuses it."""
+    from types import SimpleNamespace
+
+    from graspsmith.cloth.estimate.gnn import SECOND_LAYER_DISTANCE, _screen, node_poses
+    from graspsmith.cloth.evaluate.grasp import check_grasp
+    from graspsmith.cloth.evaluate.gripper import ParallelJawGripper
+
+    st = flat_state(make_cloth("towel", resolution=15))
+    rv = st.asset.rest_vertices
+    ids = np.asarray(st.asset.clusters["C1"])
+    c = int(ids[np.argmax(np.linalg.norm(rv[ids, :2], axis=1))])  # the corner itself
+    g = mesh_graph(st.vertices, st.asset.faces)
+    inward = -rv[c].copy()
+    inward[2] = 0.0
+    grip = ParallelJawGripper()
+    est = SimpleNamespace(input_mode="mesh")
+    pose = next(p for p in node_poses(g, c, inward / np.linalg.norm(inward))
+                if check_grasp(st, p, grip).success)
+    assert _screen(est, st, None, grip, 0.0)(pose, c)
+    far = int(np.argmin(np.abs(np.linalg.norm(rv[:, :2] - rv[c, :2], axis=1) - 0.4)))
+    v = st.vertices.copy()
+    v[far] = v[c] - [0.0, 0.0, 0.002]  # under the corner, inside the jaws
+    folded = ClothState(asset=st.asset, vertices=v)
+    held = check_grasp(folded, pose, grip)
+    assert held.success and far in held.captured
+    assert np.linalg.norm(rv[far] - rv[c]) > SECOND_LAYER_DISTANCE
+    assert not _screen(est, folded, None, grip, 0.0)(pose, c)

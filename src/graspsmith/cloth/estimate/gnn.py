@@ -397,16 +397,33 @@ def node_poses(g: NodeGraph, i: int, direction: np.ndarray, table_z: float = 0.0
                  for v in (direction, np.cross([0.0, 0.0, 1.0], direction)))
 
 
+#: A mesh-mode screen rejects a grasp whose jaws would also hold a vertex this far [m] from
+#: the target in the rest shape: another layer of the cloth (a corner lying under a fold).
+#: Such a grasp holds, but the pull stops when that second layer goes taut: on 101 held-out
+#: towels 19 of the 101 stretches of the screened, adjacent-paired mesh model were stopped
+#: so. Vertices of the target's own layer between the 85 mm jaws lie within about 90 mm.
+SECOND_LAYER_DISTANCE = 0.1
+
+
 def _screen(est: GNNEstimator, state, point_cloud, gripper, table_z: float):
-    """pose -> bool: the screen of ``predict_grasps`` on the model's own input."""
+    """(pose, vertex) -> bool: the screen of ``predict_grasps`` on the model's own input."""
     if est.input_mode == "mesh":
         from graspsmith.cloth.evaluate.grasp import check_grasp
 
-        return lambda pose: check_grasp(state, pose, gripper, table_z).success
+        rest = np.asarray(state.asset.rest_vertices, np.float64)
+
+        def mesh_passes(pose, vertex: int) -> bool:
+            c = check_grasp(state, pose, gripper, table_z)
+            if not c.success:
+                return False
+            spread = np.linalg.norm(rest[np.asarray(c.captured, np.int64)] - rest[vertex], axis=1)
+            return bool(spread.max(initial=0.0) <= SECOND_LAYER_DISTANCE)
+
+        return mesh_passes
     from graspsmith.cloth.estimate.free_space import DepthView, camera_screen, swept_samples
 
     view, samples = DepthView.from_cloud(point_cloud), swept_samples(gripper)
-    return lambda pose: camera_screen(view, pose, gripper, table_z, samples) == ""
+    return lambda pose, vertex: camera_screen(view, pose, gripper, table_z, samples) == ""
 
 
 def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: float = 0.0,
@@ -426,7 +443,8 @@ def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: flo
             the model's own input: the ``screen_top`` best nodes are tried, each with the
             predicted closing axis and the axis perpendicular to it, and only grasps that pass
             are candidates (none passes: the unscreened choice). A mesh model screens with
-            the grasp checker on its input mesh; a point-cloud model with
+            the grasp checker on its input mesh, and refuses a grasp that would also hold
+            another layer (:data:`SECOND_LAYER_DISTANCE`); a point-cloud model with
             :func:`~graspsmith.cloth.estimate.free_space.camera_screen` on the camera's depth
             (camera only). None: the plain estimator.
         screen_top: nodes considered by screening and pairing (None:
@@ -478,7 +496,7 @@ def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: flo
         cands = []
         for i in order:
             for pose in node_poses(g, i, d[i], table_z, grasp_depth):
-                if passes(pose):
+                if passes(pose, int(g.vertex_ids[i])):
                     cands.append((i, pose))
                     break
         if cands:  # the best accepted node, then the best accepted one far enough from it
@@ -509,6 +527,7 @@ __all__ = [
     "MODEL_FORMAT_VERSION",
     "PAIR_RULES",
     "SCREEN_TOP",
+    "SECOND_LAYER_DISTANCE",
     "GNNCfg",
     "GNNEstimator",
     "GNNGrasp",
