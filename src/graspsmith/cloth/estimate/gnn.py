@@ -374,7 +374,7 @@ def _adjacent_pair(state, g: NodeGraph, cands: list, gr: np.ndarray, key: np.nda
     # A[a, b] = max_k in_band[a, k] * near[b, k]
     A = np.max(np.where(in_band[:, None, :], near[None, :, :], 0.0), axis=2)  # (C, C)
     hd = np.linalg.norm(g.positions[ids, None, :2] - g.positions[None, ids, :2], axis=-1)
-    ok = (hd >= min_separation) & in_band.any(axis=1)[:, None] & (A > 0.0)
+    ok = (hd >= min_separation) & (A > 0.0)  # A > 0: some key vertex is in a's band
     if not ok.any():
         return None
     tot = np.where(ok, gr[ids][:, None] + A, -np.inf)

@@ -26,8 +26,8 @@ the simulator held that one vertex still at ``(0, 0, height)``). A trial in this
    both grippers rise to one height, ``max(EvalCfg.lift_height, the held vertex's height)``,
    then pull apart along their horizontal line up to ``stretch_width`` or the tension limit
    (until a held pair is at its rest distance x ``1 + max_tension_strain``), and hold for
-   ``settle_time``. Coverage is the
-   unfolded-area ratio on the vertical plane through the two grippers.
+   ``settle_time``. Coverage is the unfolded-area ratio on the vertical plane through the
+   two grippers.
 5. If it fails, the cloth keeps hanging from arm 0; the trial's coverage is that of the
    hanging state on its best-fit vertical plane (:func:`hanging_plane_normal`), which is also
    every hanging trial's ``coverage_before``.

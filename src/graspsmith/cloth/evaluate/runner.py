@@ -11,9 +11,8 @@ One **trial** per stored sample (a crumpled cloth state):
    engine lifts them to ``lift_height``, pulls them apart up to ``stretch_width`` (the
    engine also stops when a pair of vertices held by the two grippers, each carried by its
    gripper, is at its rest distance times ``1 + max_tension_strain``: a gripper that caught
-   two layers holds both)
-   and lets the cloth settle for ``settle_time``; coverage is the area projected onto the
-   vertical plane through the two grippers / flat area;
+   two layers holds both) and lets the cloth settle for ``settle_time``; coverage is the
+   area projected onto the vertical plane through the two grippers / flat area;
 4. if **either** grasp fails the robot does not lift (a one-armed lift does not unfold a
    cloth; the thesis counts such trials with the cloth as it lies), and the trial's coverage
    is that of the unstretched state projected onto the table (``coverage = coverage_before``,
