@@ -75,7 +75,7 @@ def _inertia(pieces, mass: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     total = float(vols.sum())
     if not total > 0:
         raise HandModelError("object collision pieces have no volume")
-    com = sum(h.center_mass * v for h, v in zip(hulls, vols, strict=True)) / total
+    com = vols @ np.array([h.center_mass for h in hulls]) / total  # (3,) volume-weighted
     inertia = np.zeros((3, 3))
     for h, v in zip(hulls, vols, strict=True):
         m_k = mass * v / total
