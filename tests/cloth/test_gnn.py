@@ -297,6 +297,35 @@ def test_adjacent_pair_is_none_without_a_key_vertex_in_the_band():
     assert _adjacent_pair(st, g, cands, np.ones(len(key)), key, ADJACENT_GEODESIC["towel"], 0.2) is None
 
 
+def test_tshirt_adjacent_band_pairs_the_mirror_shoulder_not_the_sleeve_or_the_hem():
+    """On a flat T-shirt whose network calls every key cluster key, a shoulder is paired with
+    the other shoulder, though its own sleeve end and its own hem corner score higher; every
+    vertex of one hem corner has a partner in the band on the other, and no sleeve-end vertex
+    has a key vertex in the band of its own shoulder."""
+    from graspsmith.cloth.assets import cluster_key_points
+    from graspsmith.cloth.estimate.gnn import ADJACENT_GEODESIC, _adjacent_pair, _mesh_geodesics
+
+    st = flat_state(make_cloth("tshirt"))
+    g = mesh_graph(st.vertices, st.asset.faces)
+    rv, cl = st.asset.rest_vertices, {k: np.asarray(v) for k, v in st.asset.clusters.items()}
+    kp = cluster_key_points("tshirt")
+    at = {k: int(cl[k][np.argmin(np.linalg.norm(rv[cl[k], :2] - kp[k][:2], axis=1))]) for k in cl}
+    key = np.zeros(len(st.vertices))
+    for ids in cl.values():
+        key[ids] = 1.0
+    band = ADJACENT_GEODESIC["tshirt"]
+    cands = [at["C5"], at["C9"], at["C7"], at["C6"]]  # shoulder, its sleeve, its hem, mirror
+    gr = np.zeros(len(st.vertices))
+    gr[[at["C5"], at["C9"], at["C7"], at["C6"]]] = [0.5, 1.0, 1.0, 0.4]
+    ab = _adjacent_pair(st, g, [(v, None) for v in cands], gr, key, band, 0.2)
+    assert ab is not None and {cands[ab[0]], cands[ab[1]]} == {at["C5"], at["C6"]}
+    hem = _mesh_geodesics(st, cl["C7"])[:, cl["C8"]]
+    assert (((hem >= band[0]) & (hem <= band[1])).any(axis=1)).all()
+    for shoulder, sleeve in (("C5", "C9"), ("C6", "C10")):
+        d = _mesh_geodesics(st, cl[sleeve])[:, cl[shoulder]]
+        assert not ((d >= band[0]) & (d <= band[1])).any()
+
+
 def test_train_cli_writes_a_model_resumes_and_refuses_other_settings(tiny_model, tmp_path, capsys):
     _, samples_dir, _, _, _ = tiny_model
     out = tmp_path / "cli_model"

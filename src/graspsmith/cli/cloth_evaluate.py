@@ -29,7 +29,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "default")
     p.add_argument("--pair", choices=("separation", "adjacent"), default="separation",
                    help="gnn (mesh models): pair the two grasps by horizontal separation, or "
-                        "prefer two corners sharing a towel edge (distance along the mesh)")
+                        "prefer two key clusters that open the cloth: towel corners sharing an edge, "
+                        "the T-shirt's two shoulders or two hem corners (distance along the mesh)")
     p.add_argument("--data", required=True, help="directory of sample_*.h5 (cloth simulate --out)")
     p.add_argument("--out", required=True, help="report directory")
     p.add_argument("--seed", type=int, default=0, help="seed of the method's randomness")

@@ -316,11 +316,19 @@ def _pose_at(g: NodeGraph, i: int, v: np.ndarray, table_z: float, grasp_depth: f
     return pose_from_thesis_frame(tip, gram_schmidt_frame([0.0, 0.0, -1.0], v))
 
 
-#: Geodesic distance band [m] of two corners that share an edge (adjacent: 0.7 m on a towel,
-#: 0.7 or 1.0 m on the large towel; a diagonal is 0.99 / 1.22 m), for ``pair="adjacent"``.
+#: Geodesic distance band [m] along the mesh of two key clusters that open the cloth when
+#: held apart, for ``pair="adjacent"``. Towels: two corners that share an edge (0.7 m on a
+#: towel, 0.7 or 1.0 m on the large towel; a diagonal is 0.99 / 1.22 m). T-shirt: the two
+#: shoulders or the two hem corners (:data:`~graspsmith.cloth.evaluate.methods.STRETCH_PAIRS`).
+#: On the flat T-shirt's mesh their vertices lie 0.34-0.52 and 0.41-0.52 m apart; a shoulder
+#: and its own sleeve end 0.28-0.43 m, a shoulder and its own hem corner 0.61 m or more, a hem
+#: corner and its own sleeve end 0.59 m or more. So the band starts above the sleeve and
+#: ends below the rest: every hem-corner vertex and 7 of the 9 of each shoulder have a
+#: partner vertex in it.
 ADJACENT_GEODESIC: dict[str, tuple[float, float]] = {
     "towel": (0.45, 0.85),
     "towel_large": (0.45, 1.1),
+    "tshirt": (0.44, 0.58),
 }
 PAIR_RULES: tuple[str, ...] = ("separation", "adjacent")
 #: Default ``screen_top`` per input mode (``benchmarks/cloth_screen_top.py``, 40 held-out
@@ -353,7 +361,8 @@ def _adjacent_pair(state, g: NodeGraph, cands: list, gr: np.ndarray, key: np.nda
                    band: tuple[float, float], min_separation: float) -> tuple[int, int] | None:
     """Indices into ``cands`` of the pair for ``pair="adjacent"`` (mesh mode), or None.
 
-    Arm ``a`` should hold a corner and arm ``b`` a corner that shares an edge with it, or, when
+    Arm ``a`` should hold a corner and arm ``b`` a corner that shares an edge with it (T-shirt:
+    a shoulder and the other shoulder, or a hem corner and the other one), or, when
     that corner has no accepted grasp (occluded, or under another layer), the accepted node
     nearest to it. So over ordered candidate pairs at least ``min_separation`` apart this
     maximises ``gr[a] + A(a, b)`` with ``A(a, b) = max_c key[c] exp(-geo(b, c) / sigma)``
@@ -450,11 +459,12 @@ def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: flo
         screen_top: nodes considered by screening and pairing (None:
             :data:`SCREEN_TOP` of the model's input mode).
         pair: ``"separation"``: arm 0 the best node, arm 1 the best node at least
-            ``min_separation`` away; ``"adjacent"`` (mesh mode, towels): arm 0 on a corner,
-            arm 1 on a corner at a distance along the mesh in :data:`ADJACENT_GEODESIC` (two
-            corners sharing an edge: pulling them apart opens the towel; a diagonal pair
-            does not), or as near it as an accepted grasp gets (:func:`_adjacent_pair`),
-            among the ``screen_top`` best nodes; else as ``"separation"``.
+            ``min_separation`` away; ``"adjacent"`` (mesh mode): arm 0 on a key cluster,
+            arm 1 on one at a distance along the mesh in :data:`ADJACENT_GEODESIC` (towels:
+            two corners sharing an edge, since pulling them apart opens the towel and a
+            diagonal pair does not; T-shirt: the two shoulders or the two hem corners), or
+            as near it as an accepted grasp gets (:func:`_adjacent_pair`), among the
+            ``screen_top`` best nodes; else as ``"separation"``.
     Raises:
         ModelFileError: the state is of another cloth type than the model's.
         ConfigError: adjacent pairing without a mesh-mode model and state, mesh screening
