@@ -11,8 +11,9 @@ Why not bit-identical: on 2026-12-20 a fresh install (same pinned torch, numpy, 
 numba; newer releases of unpinned dependencies) gave the same grasps to within 1.9e-8 m
 (translations), 6e-8 (joints), 1.8e-6 (contact normals) and a relative 1e-7 (energies),
 float32 rounding of a library's arithmetic, not of ours. A change of the code or of a
-geometry library is far larger: the same run with trimesh 4.12.2 instead of 5.2.5 (other
-tessellations of the hand's capsules) moves the translations by 0.22 m.
+geometry library is far larger: the same run with trimesh 4.12.2 instead of 5.2.5 (which,
+among other differences, tessellates the hand's capsules with 122 instead of 146 vertices)
+moves the translations by 0.22 m.
 
 A deliberate change of results (the energy, a default, the sampler) makes this test fail by
 design. Then regenerate the stored run from the repository root and commit it with the
