@@ -324,7 +324,9 @@ def _pose_at(g: NodeGraph, i: int, v: np.ndarray, table_z: float, grasp_depth: f
 #: and its own sleeve end 0.28-0.43 m, a shoulder and its own hem corner 0.61 m or more, a hem
 #: corner and its own sleeve end 0.59 m or more. So the band starts above the sleeve and
 #: ends below the rest: every hem-corner vertex and 7 of the 9 of each shoulder have a
-#: partner vertex in it.
+#: partner vertex in it. Measured on 103 held-out T-shirts it changes nothing (coverage 0.62
+#: with the screen, paired so or not): the T-shirt model calls a median of 258 vertices key,
+#: 80 % of them outside every key cluster (``docs/results.md``).
 ADJACENT_GEODESIC: dict[str, tuple[float, float]] = {
     "towel": (0.45, 0.85),
     "towel_large": (0.45, 1.1),
