@@ -316,7 +316,7 @@ def test_tshirt_adjacent_band_pairs_the_mirror_shoulder_not_the_sleeve_or_the_he
     band = ADJACENT_GEODESIC["tshirt"]
     cands = [at["C5"], at["C9"], at["C7"], at["C6"]]  # shoulder, its sleeve, its hem, mirror
     gr = np.zeros(len(st.vertices))
-    gr[[at["C5"], at["C9"], at["C7"], at["C6"]]] = [0.5, 1.0, 1.0, 0.4]
+    gr[cands] = [0.5, 1.0, 1.0, 0.4]
     ab = _adjacent_pair(st, g, [(v, None) for v in cands], gr, key, band, 0.2)
     assert ab is not None and {cands[ab[0]], cands[ab[1]]} == {at["C5"], at["C6"]}
     hem = _mesh_geodesics(st, cl["C7"])[:, cl["C8"]]

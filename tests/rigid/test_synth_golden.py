@@ -39,8 +39,8 @@ make_synth_golden = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(make_synth_golden)
 
 
-#: Absolute tolerance of the float arrays (metres, radians, unit normals, joint values) and
-#: relative tolerance of the energies: float32 rounding, 20x above the drift measured above.
+#: Tolerances of every float array and energy (metres, radians, unit normals, joint values):
+#: float32 rounding, well above the drift measured above.
 ATOL = 5e-5
 RTOL = 2e-6
 
@@ -64,8 +64,7 @@ def test_tiny_synthesis_matches_the_stored_run():
         _same(getattr(got, name), getattr(want, name), name)
     assert got.energies.keys() == want.energies.keys()
     for name in want.energies:
-        np.testing.assert_allclose(got.energies[name], want.energies[name], rtol=20 * RTOL,
-                                   atol=ATOL, err_msg=f"energy {name}")
+        _same(got.energies[name], want.energies[name], f"energy {name}")
 
 
 def test_the_stored_schedule_is_the_short_run_schedule():
