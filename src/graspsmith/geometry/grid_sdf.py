@@ -22,10 +22,11 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from graspsmith.backend import Backend, use_compiled
+from graspsmith.backend import Backend, dispatch
 from graspsmith.errors import ShapeError
 from graspsmith.geometry.grid_kernels import trilinear_with_gradient
 from graspsmith.geometry.sdf_cfg import SdfGridCfg
+from graspsmith.ops.registry import Op, register_op
 from graspsmith.tensor_cfg import kernel_array
 
 if TYPE_CHECKING:
@@ -122,15 +123,22 @@ class SdfGrid:
                 f"points must be (..., 3) floating point, got {tuple(points.shape)} {points.dtype}"
             )
         lead = points.shape[:-1]
-        if use_compiled(backend, points.device):  # value and gradient in one pass
-            return _GridSdfFn.apply(points.reshape(-1, 3), self).reshape(lead)
-        vol, lo, span = self._tensors(points.device, points.dtype)
-        p = points.reshape(-1, 3)
-        pc = torch.maximum(torch.minimum(p, lo + span), lo)
-        outside = (p - pc).norm(dim=-1)
-        g = (2.0 * (pc - lo) / span - 1.0).reshape(1, 1, 1, -1, 3)
-        val = F.grid_sample(vol, g, mode="bilinear", padding_mode="border", align_corners=True)
-        return (val.reshape(-1) + outside).reshape(lead)
+        return dispatch(GRID_TRILINEAR, backend, points.device)(self, points.reshape(-1, 3)).reshape(lead)
+
+
+def _trilinear_compiled(grid: SdfGrid, p: torch.Tensor) -> torch.Tensor:
+    """(M,) grid value at ``p`` (M, 3): value and gradient in one compiled pass (CPU)."""
+    return _GridSdfFn.apply(p, grid)
+
+
+def _trilinear_torch(grid: SdfGrid, p: torch.Tensor) -> torch.Tensor:
+    """(M,) grid value at ``p`` (M, 3) by ``grid_sample`` (any device)."""
+    vol, lo, span = grid._tensors(p.device, p.dtype)
+    pc = torch.maximum(torch.minimum(p, lo + span), lo)
+    outside = (p - pc).norm(dim=-1)
+    g = (2.0 * (pc - lo) / span - 1.0).reshape(1, 1, 1, -1, 3)
+    val = F.grid_sample(vol, g, mode="bilinear", padding_mode="border", align_corners=True)
+    return val.reshape(-1) + outside
 
 
 class _GridSdfFn(torch.autograd.Function):
@@ -151,4 +159,9 @@ class _GridSdfFn(torch.autograd.Function):
         return grad_out.unsqueeze(-1) * grad, None
 
 
-__all__ = ["SdfGrid"]
+GRID_TRILINEAR = register_op(Op(
+    "grid_sdf.trilinear", compiled=_trilinear_compiled, reference=_trilinear_torch,
+    doc="(grid: SdfGrid, points (M, 3) [m]) -> (M,) trilinear signed distance [m], differentiable",
+))
+
+__all__ = ["GRID_TRILINEAR", "SdfGrid"]

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from graspsmith.backend import Backend, use_compiled
+from graspsmith.backend import Backend, dispatch
 from graspsmith.errors import MeshError, NonFiniteError, ShapeError
 from graspsmith.geometry.closest_point import (
     ZERO_DIST,
@@ -41,6 +41,7 @@ from graspsmith.geometry.sdf_cfg import SdfCfg
 from graspsmith.geometry.sdf_kernels import closest_features
 from graspsmith.geometry.sdf_result import SignedDistanceResult
 from graspsmith.geometry.warp_backend import warp_kernels
+from graspsmith.ops.registry import Op, register_op
 from graspsmith.tensor_cfg import kernel_array
 
 
@@ -215,13 +216,11 @@ class MeshSdf:
             NonFiniteError: a point is NaN or inf.
             ConfigError: unknown ``backend``, or ``"compiled"`` off the CPU.
         """
-        compiled = use_compiled(backend, points.device)
+        features = dispatch(CLOSEST_FEATURES, backend, points.device)
         if points.shape[-1:] != (3,) or not points.is_floating_point():
             raise ShapeError(
                 f"points must be (..., 3) floating point, got {tuple(points.shape)} {points.dtype}"
             )
-        lead = points.shape[:-1]
-        grad_on = torch.is_grad_enabled()
         with torch.no_grad():
             p = points.detach().reshape(-1, 3)
             if not bool(torch.isfinite(p).all()):
@@ -231,9 +230,17 @@ class MeshSdf:
             pT = p.T.contiguous()  # (3, M)
             if p.dtype == torch.float64 and self.cfg.refine_float64:
                 face = self._refine(pT, face, t)
-            if compiled and self.cfg.normal_mode == "gradient":
-                with torch.set_grad_enabled(grad_on):  # the caller's autograd mode
-                    return self._query_compiled(points, p, face, wsign)
+        if self.cfg.normal_mode != "gradient":  # the kernel covers gradient normals only
+            features = CLOSEST_FEATURES.reference
+        return features(self, points, p, face, wsign)
+
+    def _closest_features_torch(self, points: torch.Tensor, p: torch.Tensor, face: torch.Tensor,
+                                wsign: torch.Tensor) -> SignedDistanceResult:
+        """:meth:`query`'s closest-feature part in torch (any device, every normal mode)."""
+        lead = points.shape[:-1]
+        with torch.no_grad():
+            t = self._t(p.device, p.dtype)
+            pT = p.T.contiguous()  # (3, M)
             fv = t["f"][face]  # (M, 3)
             vT = t["vT"]
             aT, bT, cT = vT[:, fv[:, 0]], vT[:, fv[:, 1]], vT[:, fv[:, 2]]  # (3, M)
@@ -285,8 +292,8 @@ class MeshSdf:
             face=face.reshape(lead),
         )
 
-    def _query_compiled(self, points: torch.Tensor, p: torch.Tensor, face: torch.Tensor,
-                        wsign: torch.Tensor) -> SignedDistanceResult:
+    def _closest_features_compiled(self, points: torch.Tensor, p: torch.Tensor, face: torch.Tensor,
+                                   wsign: torch.Tensor) -> SignedDistanceResult:
         """:meth:`query`'s closest-feature part by the compiled kernel (CPU, gradient normals)."""
         lead = points.shape[:-1]
         m = p.shape[0]
@@ -329,4 +336,11 @@ class MeshSdf:
         return out
 
 
-__all__ = ["MeshSdf"]
+CLOSEST_FEATURES = register_op(Op(
+    "mesh_sdf.closest_features", compiled=MeshSdf._closest_features_compiled,
+    reference=MeshSdf._closest_features_torch,
+    doc="(sdf, points (..., 3), p = points (M, 3) detached, face (M,), Warp sign (M,)) -> "
+        "SignedDistanceResult: distance [m], normal, closest point, face; differentiable",
+))
+
+__all__ = ["CLOSEST_FEATURES", "MeshSdf"]

@@ -29,8 +29,9 @@ from dataclasses import dataclass
 
 import torch
 
-from graspsmith.backend import Backend, use_compiled
+from graspsmith.backend import Backend, dispatch
 from graspsmith.errors import ShapeError
+from graspsmith.ops.registry import Op, register_op
 from graspsmith.rigid.energy.force_closure_cfg import ForceClosureCfg
 from graspsmith.rigid.energy.force_closure_kernels import cone_wrench_matrix
 from graspsmith.rigid.energy.qp import solve_box_lsq
@@ -266,16 +267,11 @@ def force_closure_energy(
     zeros = p.new_zeros(B)
     if cfg.variant == "graspqp":
         ref = None if tangent_reference is None else tangent_reference.to(torch.float64)
-        W = None
-        if ref is not None and use_compiled(backend, p.device):  # one compiled pass each way
-            W = cone_wrench_matrix(n, p - c[:, None, :], ref, cfg.mu, cfg.n_cone_edges,
-                                   cfg.divide_edges_by_k, cfg.torque_scale, REFERENCE_TANGENT_EPS)
-        if W is None:
-            W = _wrenches(
-                friction_cone_edges(n, cfg.mu, cfg.n_cone_edges, cfg.divide_edges_by_k, ref),
-                p - c[:, None, :],
-                cfg.torque_scale,
-            )
+        wrenches = CONE_WRENCH.reference  # the kernel needs the references
+        if ref is not None:
+            wrenches = dispatch(CONE_WRENCH, backend, p.device)  # one compiled pass each way
+        W = wrenches(n, p - c[:, None, :], ref, cfg.mu, cfg.n_cone_edges, cfg.divide_edges_by_k,
+                     cfg.torque_scale, REFERENCE_TANGENT_EPS)
         res = solve_box_lsq(
             W, cfg.lower, cfg.upper, tol_rel=cfg.tol_rel, tol_abs=cfg.tol_abs, max_iter=cfg.max_iter,
             backend=backend,
@@ -386,7 +382,34 @@ def _tdg_metric(arm: torch.Tensor, n: torch.Tensor, cfg: ForceClosureCfg):
     return (1.0 - cos_wu).mean(-1), sigma
 
 
+def _cone_wrench_torch(normals, arms, reference, mu, n_edges, divide_by_k, torque_scale,
+                       reference_eps):
+    """(B, 6, C·K) ``graspqp`` wrench matrix in torch (any device; ``reference`` may be None:
+    the fixed tangent frame). ``reference_eps`` is that of :func:`friction_cone_edges`."""
+    return _wrenches(friction_cone_edges(normals, mu, n_edges, divide_by_k, reference), arms,
+                     torque_scale)
+
+
+def _cone_wrench_compiled(normals, arms, reference, mu, n_edges, divide_by_k, torque_scale,
+                          reference_eps):
+    """(B, 6, C·K) by the compiled kernel (CPU), or by torch where the kernel declines (a
+    reference within ``reference_eps`` of parallel to its normal: the torch fallback frame)."""
+    W = cone_wrench_matrix(normals, arms, reference, mu, n_edges, divide_by_k, torque_scale,
+                           reference_eps)
+    if W is None:
+        return _cone_wrench_torch(normals, arms, reference, mu, n_edges, divide_by_k,
+                                  torque_scale, reference_eps)
+    return W
+
+
+CONE_WRENCH = register_op(Op(
+    "force_closure.cone_wrench", compiled=_cone_wrench_compiled, reference=_cone_wrench_torch,
+    doc="(unit normals, arms p - c [m], tangent references: (B, C, 3) float64; mu, K, divide "
+        "by K, torque scale, reference eps) -> (B, 6, C·K) wrench matrix, differentiable",
+))
+
 __all__ = [
+    "CONE_WRENCH",
     "ForceClosureResult",
     "fibonacci_sphere",
     "force_closure_energy",

@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from graspsmith.backend import Backend, use_compiled
+from graspsmith.backend import Backend, dispatch
 from graspsmith.errors import ShapeError
 from graspsmith.geometry.point_clusters import PointClusters
 from graspsmith.hands.collision_geoms import BOX, CAPSULE, CYLINDER, HULL, SPHERE, CollisionGeoms
+from graspsmith.ops.registry import Op, register_op
 from graspsmith.rigid.energy.geom_penetration_kernels import deepest_geom_hits
 from graspsmith.rigid.energy.penetration_kernels import deepest_sphere_hits, overlapping_pairs
 from graspsmith.tensor_cfg import kernel_array
@@ -56,23 +57,30 @@ def object_in_hand_energy(
             f"clusters index {clusters.points.shape[0]} points, object_points has "
             f"{object_points.shape[0]}"
         )
+    search = DEEPEST_SPHERE_HITS.reference  # the kernel needs the clusters
+    if clusters is not None:
+        search = dispatch(DEEPEST_SPHERE_HITS, backend, sphere_centers.device)
     with torch.no_grad():
-        if clusters is not None and use_compiled(backend, sphere_centers.device):
-            b, p, s = (
-                torch.from_numpy(a)
-                for a in deepest_sphere_hits(
-                    clusters.points, clusters.offsets, clusters.centers, clusters.radii,
-                    kernel_array(sphere_centers), kernel_array(sphere_radii),
-                )
-            )
-        else:
-            b, p, s = _deepest_hits_dense(object_points, sphere_centers.detach(), sphere_radii)
+        b, p, s = search(object_points, sphere_centers.detach(), sphere_radii, clusters)
     depth = sphere_radii[s] - (object_points[p] - sphere_centers[b, s]).norm(dim=-1)
     return sphere_centers.new_zeros(B).index_add(0, b, depth)
 
 
-def _deepest_hits_dense(object_points, c, radii):
-    """(b, p, s) of the deepest penetrating sphere per (grasp, point), by one matrix product."""
+def _deepest_hits_compiled(object_points, c, radii, clusters):
+    """(b, p, s) of the deepest penetrating sphere per (grasp, point), by the cluster-culled
+    kernel (CPU; ``object_points`` are ``clusters.points``)."""
+    return tuple(
+        torch.from_numpy(a)
+        for a in deepest_sphere_hits(
+            clusters.points, clusters.offsets, clusters.centers, clusters.radii,
+            kernel_array(c), kernel_array(radii),
+        )
+    )
+
+
+def _deepest_hits_dense(object_points, c, radii, clusters=None):
+    """(b, p, s) of the deepest penetrating sphere per (grasp, point), by one matrix product
+    (``clusters`` unused: the torch twin of :func:`_deepest_hits_compiled`)."""
     B, S = c.shape[:2]
     lhs = torch.cat([-2.0 * c, ((c * c).sum(-1) - radii**2).unsqueeze(-1)], -1)
     rhs = torch.cat([object_points, torch.ones_like(object_points[:, :1])], -1)
@@ -205,18 +213,19 @@ def self_penetration_energy(
     B = sphere_centers.shape[0]
     if pairs.numel() == 0:
         return sphere_centers.new_zeros(B)
+    search = dispatch(OVERLAPPING_PAIRS, backend, sphere_centers.device)
     with torch.no_grad():
-        if use_compiled(backend, sphere_centers.device):
-            b, si, sj = (
-                torch.from_numpy(a)
-                for a in overlapping_pairs(
-                    kernel_array(sphere_centers), kernel_array(sphere_radii), np.ascontiguousarray(pairs.numpy())
-                )
-            )
-        else:
-            b, si, sj = _overlaps_dense(sphere_centers.detach(), sphere_radii, pairs)
+        b, si, sj = search(sphere_centers.detach(), sphere_radii, pairs)
     gap = (sphere_centers[b, si] - sphere_centers[b, sj]).norm(dim=-1)
     return sphere_centers.new_zeros(B).index_add(0, b, sphere_radii[si] + sphere_radii[sj] - gap)
+
+
+def _overlaps_compiled(c, radii, pairs):
+    """(b, i, j) of the overlapping allowed sphere pairs, by one compiled loop over the pairs (CPU)."""
+    return tuple(
+        torch.from_numpy(a)
+        for a in overlapping_pairs(kernel_array(c), kernel_array(radii), np.ascontiguousarray(pairs.numpy()))
+    )
 
 
 def _overlaps_dense(c, radii, pairs):
@@ -228,7 +237,20 @@ def _overlaps_dense(c, radii, pairs):
     return torch.nonzero((torch.cdist(c, c) < reach) & allowed, as_tuple=True)
 
 
+DEEPEST_SPHERE_HITS = register_op(Op(
+    "penetration.deepest_sphere_hits", compiled=_deepest_hits_compiled, reference=_deepest_hits_dense,
+    doc="(object points (P, 3), sphere centres (B, S, 3), radii (S,), PointClusters of the "
+        "points) -> (b, p, s) long: the deepest penetrating sphere of each (grasp, point)",
+))
+OVERLAPPING_PAIRS = register_op(Op(
+    "penetration.overlapping_pairs", compiled=_overlaps_compiled, reference=_overlaps_dense,
+    doc="(sphere centres (B, S, 3), radii (S,), allowed pairs (P, 2) long) -> (b, i, j) long: "
+        "the overlapping allowed pairs",
+))
+
 __all__ = [
+    "DEEPEST_SPHERE_HITS",
+    "OVERLAPPING_PAIRS",
     "hand_in_object_energy",
     "object_in_geoms_depth",
     "object_in_geoms_energy",

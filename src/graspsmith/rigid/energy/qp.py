@@ -53,8 +53,9 @@ from dataclasses import dataclass
 
 import torch
 
-from graspsmith.backend import Backend, use_compiled
+from graspsmith.backend import Backend, dispatch
 from graspsmith.errors import ConfigError, ShapeError
+from graspsmith.ops.registry import Op, register_op
 from graspsmith.rigid.energy import qp_cfg, qp_numba
 
 _LOG = logging.getLogger(__name__)
@@ -182,10 +183,9 @@ def solve_box_lsq(
         raise ConfigError(f"tolerances must be >= 0 and not both 0, got {tol_rel=}, {tol_abs=}")
     if max_iter < 1:
         raise ConfigError(f"max_iter must be >= 1, got {max_iter}")
-    compiled = use_compiled(backend, W.device)
+    solve = dispatch(BOX_LSQ, backend, W.device, batch=W.shape[0])
+    compiled = solve is BOX_LSQ.compiled
     B, m, n = W.shape
-    if backend == "auto" and B > COMPILED_MAX_BATCH:
-        compiled = False
     W = W.detach().to(torch.float64)
     lo = _bounds(lower, B, n, W, "lower")
     hi = _bounds(upper, B, n, W, "upper")
@@ -193,7 +193,7 @@ def solve_box_lsq(
         raise ConfigError(f"upper must exceed lower everywhere; got lower={lower}, upper={upper}")
 
     opts = dict(tol_rel=tol_rel, tol_abs=tol_abs, max_iter=max_iter, polish=polish)
-    res = _solve(W, lo, hi, compiled=compiled, **opts)
+    res = _solve(solve, W, lo, hi, **opts)
     if compiled:
         # On a nearly singular problem round-off decides whether (and when) the interior
         # point converges. Problems the kernel (with its active-set finish) did not converge
@@ -201,7 +201,7 @@ def solve_box_lsq(
         # kept, so the compiled path is never worse.
         retry = (res.finite & ~res.converged).nonzero().squeeze(-1)
         if retry.numel():
-            again = _solve(W[retry], lo[retry], hi[retry], compiled=False, **opts)
+            again = _solve(BOX_LSQ.reference, W[retry], lo[retry], hi[retry], **opts)
             take = again.gap < res.gap[retry]
             res = _merge(res, retry[take], again, take.nonzero().squeeze(-1))
     if not bool(res.finite.all()):
@@ -221,24 +221,36 @@ def _merge(res: BoxLsqResult, at: torch.Tensor, other: BoxLsqResult, rows: torch
     return BoxLsqResult(**fields)
 
 
-def _solve(W, lo, hi, *, compiled, tol_rel, tol_abs, max_iter, polish) -> BoxLsqResult:
-    """:func:`solve_box_lsq` after validation; W (B, m, n) float64, lo/hi (B, n)."""
+def _solve(solve, W, lo, hi, **opts) -> BoxLsqResult:
+    """:func:`solve_box_lsq` after validation by ``solve`` (one of :data:`BOX_LSQ`'s twins);
+    W (B, m, n) float64, lo/hi (B, n)."""
     finite = torch.isfinite(W).flatten(1).all(-1)  # (B,)
     W = torch.where(finite[:, None, None], W, torch.zeros_like(W))
+    return solve(W, lo, hi, finite, **opts)
+
+
+def _solve_compiled(W, lo, hi, finite, *, tol_rel, tol_abs, max_iter, polish) -> BoxLsqResult:
+    """The compiled kernel (CPU): each problem solved, polished and finished on its own.
+    W (B, m, n) float64 with non-finite problems zeroed, lo/hi (B, n), finite (B,) bool."""
     opts = dict(tol_rel=tol_rel, tol_abs=tol_abs, max_iter=max_iter)
-    if compiled:
-        k = qp_numba.solve(
-            W.numpy(), lo.numpy(), hi.numpy(), finite.numpy(), step_to_boundary=STEP_TO_BOUNDARY,
-            refine=REFINE, refine_predictor=REFINE_PREDICTOR, polish=polish,
-            polish_snap=POLISH_SNAP, **opts,
-        )
-        value, bound = torch.from_numpy(k.value), torch.from_numpy(k.bound)
-        gap = value - bound
-        return BoxLsqResult(
-            gamma=torch.from_numpy(k.gamma), value=value, lower_bound=bound, gap=gap,
-            kkt_residual=torch.from_numpy(k.kkt), iterations=torch.from_numpy(k.iterations),
-            converged=finite & (gap <= tol_abs + tol_rel * value), finite=finite,
-        )
+    k = qp_numba.solve(
+        W.numpy(), lo.numpy(), hi.numpy(), finite.numpy(), step_to_boundary=STEP_TO_BOUNDARY,
+        refine=REFINE, refine_predictor=REFINE_PREDICTOR, polish=polish,
+        polish_snap=POLISH_SNAP, **opts,
+    )
+    value, bound = torch.from_numpy(k.value), torch.from_numpy(k.bound)
+    gap = value - bound
+    return BoxLsqResult(
+        gamma=torch.from_numpy(k.gamma), value=value, lower_bound=bound, gap=gap,
+        kkt_residual=torch.from_numpy(k.kkt), iterations=torch.from_numpy(k.iterations),
+        converged=finite & (gap <= tol_abs + tol_rel * value), finite=finite,
+    )
+
+
+def _solve_torch(W, lo, hi, finite, *, tol_rel, tol_abs, max_iter, polish) -> BoxLsqResult:
+    """The reference interior-point loop (any device), then the batched polish; arguments
+    as :func:`_solve_compiled`."""
+    opts = dict(tol_rel=tol_rel, tol_abs=tol_abs, max_iter=max_iter)
     best, best_value, best_bound, iters = _ipm_loop_torch(W, lo, hi, finite, **opts)
 
     x, s1, s2, z1, z2, _ = best.unbind(0)
@@ -439,4 +451,11 @@ def box_lsq_value(
     return (v * v).sum(-1)
 
 
-__all__ = ["BoxLsqResult", "box_lsq_value", "solve_box_lsq"]
+BOX_LSQ = register_op(Op(
+    "qp.box_lsq", compiled=_solve_compiled, reference=_solve_torch,
+    auto_max_batch=COMPILED_MAX_BATCH,
+    doc="(W (B, m, n) float64, lower (B, n), upper (B, n), finite (B,) bool; tol_rel, tol_abs, "
+        "max_iter, polish) -> BoxLsqResult: min |W g|^2 over the box, certified gap",
+))
+
+__all__ = ["BOX_LSQ", "BoxLsqResult", "box_lsq_value", "solve_box_lsq"]
