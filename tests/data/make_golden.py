@@ -22,7 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from graspsmith.data.grasp_format import GraspSet, write_grasp_set
+from graspsmith.data.grasp_io import write_grasp_set
+from graspsmith.data.grasp_set import GraspSet
 
 GOLDEN = Path(__file__).resolve().parent / "golden"
 

@@ -1,6 +1,6 @@
 """The committed version-1 golden file must stay readable, by h5py alone and by graspsmith.
 
-If this fails after a change of ``grasp_format.py``, the change breaks files users already
+If this fails after a change of ``grasp_io.py`` / ``grasp_fields.py``, the change breaks files users already
 have: bump ``FORMAT_VERSION`` and keep a reader for version 1 instead of editing the golden.
 """
 
@@ -15,7 +15,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from graspsmith.data.grasp_format import read_grasp_set, read_meta
+from graspsmith.data.grasp_io import read_grasp_set, read_meta
 
 GOLDEN = Path(__file__).resolve().parent / "golden"
 H5 = GOLDEN / "grasps_v1.h5"

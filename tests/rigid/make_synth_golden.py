@@ -41,7 +41,7 @@ def run():
 
 
 def main() -> int:
-    from graspsmith.data.grasp_format import write_grasp_set
+    from graspsmith.data.grasp_io import write_grasp_set
 
     torch.set_num_threads(2)  # as in the tests (tests/conftest.py)
     result = run()

@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from graspsmith.data.grasp_format import read_grasp_set
+from graspsmith.data.grasp_io import read_grasp_set
 from graspsmith.rigid.optimize.mala_cfg import MalaCfg
 from graspsmith.rigid.optimize.refine_cfg import RefineCfg
 from graspsmith.rigid.synthesize import synthesize

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from graspsmith.data.grasp_format import read_grasp_set
+from graspsmith.data.grasp_io import read_grasp_set
 
 HERE = Path(__file__).resolve().parent
 _spec = importlib.util.spec_from_file_location("make_synth_golden", HERE / "make_synth_golden.py")

@@ -12,16 +12,16 @@ from graspsmith.data.atomic import (
 )
 from graspsmith.data.catalog import Catalog, CatalogSummary, UnitRow
 from graspsmith.data.dataset import DatasetTable, open_dataset
-from graspsmith.data.grasp_format import (
+from graspsmith.data.grasp_io import (
     FORMAT_NAME,
     FORMAT_VERSION,
-    GraspSet,
-    concat_grasp_sets,
     meta_path_for,
     read_grasp_set,
     read_meta,
+    verify_grasp_file,
     write_grasp_set,
 )
+from graspsmith.data.grasp_set import GraspSet, concat_grasp_sets
 from graspsmith.grasp_types import GRASP_TYPES
 
 __all__ = [
@@ -44,5 +44,6 @@ __all__ = [
     "read_grasp_set",
     "read_meta",
     "remove_stale_temps",
+    "verify_grasp_file",
     "write_grasp_set",
 ]

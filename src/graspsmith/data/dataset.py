@@ -11,7 +11,7 @@ import numpy as np
 
 from graspsmith.data.atomic import atomic_path
 from graspsmith.data.catalog import Catalog
-from graspsmith.data.grasp_format import read_grasp_set
+from graspsmith.data.grasp_io import read_grasp_set
 
 #: Scalar columns of :attr:`DatasetTable.records` (besides ``translation``, ``quaternion_wxyz``).
 RECORD_DTYPE = np.dtype([

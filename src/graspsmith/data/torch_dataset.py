@@ -1,13 +1,29 @@
-"""A PyTorch ``Dataset`` over a dataset table: (object point cloud, grasp) pairs for learning."""
+"""A PyTorch ``Dataset`` over a dataset table: (object point cloud, grasp) pairs for learning.
+
+:meth:`graspsmith.data.dataset.DatasetTable.to_torch` builds it; this module depends only
+on what a table holds (:class:`GraspTable`), not on :mod:`graspsmith.data.dataset`, so the
+two do not import each other.
+"""
 
 from __future__ import annotations
+
+from typing import Protocol
 
 import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from graspsmith.data.dataset import DatasetTable
 from graspsmith.errors import ConfigError
+
+
+class GraspTable(Protocol):
+    """What :class:`GraspCloudDataset` reads of a table
+    (:class:`~graspsmith.data.dataset.DatasetTable` is one)."""
+
+    records: np.ndarray
+    joint_values: np.ndarray
+
+    def __len__(self) -> int: ...
 
 
 class GraspCloudDataset(Dataset):
@@ -36,7 +52,7 @@ class GraspCloudDataset(Dataset):
         resample: draw a new cloud each time an item is read.
     """
 
-    def __init__(self, table: DatasetTable, n_points: int = 1024, scale: float = 1.0,
+    def __init__(self, table: GraspTable, n_points: int = 1024, scale: float = 1.0,
                  seed: int = 0, resample: bool = False) -> None:
         if n_points < 1:
             raise ConfigError(f"n_points must be >= 1, got {n_points}")
@@ -87,4 +103,4 @@ class GraspCloudDataset(Dataset):
         return self.points(i), grasp
 
 
-__all__ = ["GraspCloudDataset"]
+__all__ = ["GraspCloudDataset", "GraspTable"]

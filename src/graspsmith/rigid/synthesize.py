@@ -26,12 +26,8 @@ import numpy as np
 import torch
 
 from graspsmith.data.atomic import atomic_path, prepare_run_dir
-from graspsmith.data.grasp_format import (
-    GraspSet,
-    concat_grasp_sets,
-    read_grasp_set,
-    write_grasp_set,
-)
+from graspsmith.data.grasp_io import read_grasp_set, write_grasp_set
+from graspsmith.data.grasp_set import GraspSet, concat_grasp_sets
 from graspsmith.data.integrity import (
     checksum_path,
     sha256_file,

@@ -120,7 +120,7 @@ def run_unit(unit: UnitSpec, dataset: str, evaluation: Any | None, threads: int 
     run_dir = Path(dataset) / UNITS_DIR / unit.key
     try:
         if generated:
-            from graspsmith.data.grasp_format import read_grasp_set
+            from graspsmith.data.grasp_io import read_grasp_set
 
             n_grasps = read_grasp_set(run_dir / "grasps.h5", require_checksum=True).n_grasps
         else:

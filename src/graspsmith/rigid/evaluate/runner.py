@@ -30,7 +30,8 @@ from typing import Any
 import numpy as np
 
 from graspsmith.data.atomic import atomic_write_bytes, atomic_write_json, prepare_run_dir
-from graspsmith.data.grasp_format import GraspSet, read_grasp_set
+from graspsmith.data.grasp_io import read_grasp_set
+from graspsmith.data.grasp_set import GraspSet
 from graspsmith.errors import GraspsmithError, StoreError
 from graspsmith.rigid.evaluate.evaluate_cfg import EvaluateCfg, ProtocolCfg, ServoCfg, servo_for
 from graspsmith.rigid.evaluate.trial import DIRECTIONS, GraspInput, TrialResult
