@@ -20,10 +20,10 @@ from graspsmith.rigid.evaluate.metrics import (
     penetration_mm,
     rotation_vector,
     success_rate,
-    summarize,
     unique_grasp_rate,
     unique_representatives,
 )
+from graspsmith.rigid.evaluate.metrics_summary import summarize
 
 CFG = UniqueCfg(translation_tol=0.01, rotation_tol=math.radians(5), joint_tol=0.1)
 ID = np.array([1.0, 0.0, 0.0, 0.0])

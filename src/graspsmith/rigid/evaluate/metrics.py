@@ -13,27 +13,28 @@ Public functions
   angles, position and orientation (:class:`EntropyCfg`, :class:`EntropyResult`).
 * :func:`success_rate`, :func:`unique_grasp_rate`, :func:`penetration_mm` -- scalars; they
   return NaN where the value is undefined (no grasps).
-* :func:`summarize` -- the ``metrics.json`` block: overall and per hand / grasp type / object.
-  It is JSON-ready: plain ``int``/``float``/``str``, NaN written as ``None``.
+
+The ``metrics.json`` block built from these (overall and per hand / grasp type / object) is
+:func:`graspsmith.rigid.evaluate.metrics_summary.summarize`.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from graspsmith.errors import ConfigError, GraspsmithError, NonFiniteError, ShapeError
+from graspsmith.tolerances import tol
 
 # Uniqueness and entropy are computed within one grasp set: one hand, one grasp type, one
 # object (grasps on different objects are never duplicates; joint vectors of different hands
 # are not comparable). Every breakdown aggregates over these sets.
 SET_KEYS: tuple[str, str, str] = ("hand", "grasp_type", "object")
 
-QUAT_NORM_TOL = 1e-3  # |‖q‖ - 1| accepted before normalising (formats.md stores to 1e-4)
+QUAT_NORM_TOL = tol.quat_norm_metrics  # |‖q‖ - 1| accepted before normalising (formats.md stores to 1e-4)
 
 
 class MetricInputError(GraspsmithError, ValueError):
@@ -139,8 +140,10 @@ class EntropyResult:
 # --------------------------------------------------------------------------------------------
 
 
-def _float_array(name: str, x: Any, ndim: int, last: int | None = None,
-                 n: int | None = None) -> np.ndarray:
+def as_float_array(name: str, x: Any, ndim: int, last: int | None = None,
+                   n: int | None = None) -> np.ndarray:
+    """``x`` as a finite float64 array of ``ndim`` dimensions (last size ``last``, first
+    ``n`` where given); errors name ``name``."""
     a = np.asarray(x)
     if a.dtype == object or not (np.issubdtype(a.dtype, np.floating)
                                  or np.issubdtype(a.dtype, np.integer)):
@@ -170,7 +173,7 @@ def _mask(mask: Any, n: int) -> np.ndarray:
 
 def _unit_quaternions(q: Any, n: int | None = None) -> np.ndarray:
     """(N, 4) wxyz -> normalised (N, 4), each in the canonical sign (first nonzero > 0)."""
-    q = _float_array("quaternion_wxyz", q, 2, last=4, n=n)
+    q = as_float_array("quaternion_wxyz", q, 2, last=4, n=n)
     norm = np.linalg.norm(q, axis=1)
     bad = np.flatnonzero(np.abs(norm - 1.0) > QUAT_NORM_TOL)
     if bad.size:
@@ -205,9 +208,9 @@ def _geodesic_angle(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
 def _grasp_arrays(translation: Any, quaternion_wxyz: Any, joints: Any,
                   mask: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Checked (N, 3) translations, (N, 4) unit quaternions, (N, D) joints and (N,) mask."""
-    t = _float_array("translation", translation, 2, last=3)
+    t = as_float_array("translation", translation, 2, last=3)
     n = len(t)
-    return (t, _unit_quaternions(quaternion_wxyz, n=n), _float_array("joints", joints, 2, n=n),
+    return (t, _unit_quaternions(quaternion_wxyz, n=n), as_float_array("joints", joints, 2, n=n),
             _mask(mask, n))
 
 
@@ -257,7 +260,7 @@ def unique_representatives(translation: Any, quaternion_wxyz: Any, joints: Any,
     keys = [js[:, k] for k in range(js.shape[1] - 1, -1, -1)]
     keys += [qs[:, k] for k in range(3, -1, -1)] + [ts[:, k] for k in range(2, -1, -1)]
     if priority is not None:
-        keys.append(_float_array("priority", priority, 1, n=n)[idx])
+        keys.append(as_float_array("priority", priority, 1, n=n)[idx])
     order = np.lexsort(keys)
     ts, qs, js, idx = ts[order], qs[order], js[order], idx[order]
 
@@ -308,7 +311,7 @@ def histogram_entropy(values: Any, low: float, high: float, n_bins: int = 32,
     H lies in [0, log(n_bins)/log(log_base)]: 0 for a constant, the maximum when every bin
     holds M/n_bins values.
     """
-    v = _float_array("values", values, 1)
+    v = as_float_array("values", values, 1)
     if not (math.isfinite(low) and math.isfinite(high) and low <= high):
         raise ConfigError(f"histogram range must be finite with low <= high, got ({low}, {high})")
     EntropyCfg(n_bins=n_bins, log_base=log_base)  # validates both
@@ -355,7 +358,7 @@ def grasp_entropy(translation: Any, quaternion_wxyz: Any, joints: Any,
     t, q, j, m = _grasp_arrays(translation, quaternion_wxyz, joints, mask)
     lim = None
     if joint_limits is not None:
-        lim = _float_array("joint_limits", joint_limits, 2, last=2, n=j.shape[1])
+        lim = as_float_array("joint_limits", joint_limits, 2, last=2, n=j.shape[1])
         if (lim[:, 0] > lim[:, 1]).any():
             k = int(np.flatnonzero(lim[:, 0] > lim[:, 1])[0])
             raise MetricInputError(f"joint_limits[{k}] = {lim[k].tolist()} has lower > upper")
@@ -425,179 +428,12 @@ def penetration_mm(max_penetration_m: Any) -> float:
     Returns:
         1000 * mean(max_penetration_m) [mm]; NaN for N = 0.
     """
-    d = _float_array("max_penetration_m", max_penetration_m, 1)
+    d = as_float_array("max_penetration_m", max_penetration_m, 1)
     if (d < 0).any():
         i = int(np.flatnonzero(d < 0)[0])
         raise MetricInputError(f"max_penetration_m[{i}] = {d[i]} is negative: pass the depth "
                                f"(>= 0), not a signed distance")
     return float(d.mean() * 1000.0) if d.size else float("nan")
-
-
-# --------------------------------------------------------------------------------------------
-# per-grasp table -> metrics.json block
-# --------------------------------------------------------------------------------------------
-
-_ALIASES = {"quaternion_wxyz": ("quaternion_wxyz", "quaternion"),
-            "joints": ("joints", "joint_values")}
-_REQUIRED = ("hand", "grasp_type", "object", "success", "translation", "quaternion_wxyz",
-             "joints", "max_penetration_m")
-
-
-def _columns(table: Mapping[str, Any] | Sequence[Mapping[str, Any]]) -> dict[str, list[Any]]:
-    if isinstance(table, Mapping):
-        cols = {k: list(v) for k, v in table.items()}
-    else:
-        records = list(table)
-        keys = set().union(*(r.keys() for r in records)) if records else set(_REQUIRED)
-        for i, r in enumerate(records):
-            if set(r.keys()) != keys:
-                raise MetricInputError(f"record {i} has keys {sorted(r.keys())}, "
-                                       f"record 0 has {sorted(keys)}")
-        cols = {k: [r[k] for r in records] for k in keys}
-    for canon, names in _ALIASES.items():
-        present = [a for a in names if a in cols]
-        if len(present) > 1:
-            raise MetricInputError(f"the table has both {present}; give one of them")
-        if present and present[0] != canon:
-            cols[canon] = cols.pop(present[0])
-    missing = [k for k in _REQUIRED if k not in cols]
-    if missing:
-        raise MetricInputError(f"the per-grasp table lacks {missing}; it has {sorted(cols)}")
-    lens = {k: len(v) for k, v in cols.items()}
-    if len(set(lens.values())) > 1:
-        raise ShapeError(f"table columns differ in length: {lens}")
-    return cols
-
-
-def _nan_to_none(x: float) -> float | None:
-    return None if math.isnan(x) else float(x)
-
-
-def _nanmean(xs: list[float]) -> float:
-    xs = [x for x in xs if not math.isnan(x)]
-    return float(np.mean(xs)) if xs else float("nan")
-
-
-@dataclass
-class _SetStats:
-    n_grasps: int
-    n_success: int
-    n_unique: int
-    entropy: EntropyResult
-    penetration_sum_m: float
-
-
-def _set_stats(cols: dict[str, list[Any]], rows: np.ndarray, joint_limits: Any,
-               ucfg: UniqueCfg, ecfg: EntropyCfg) -> _SetStats:
-    hand = cols["hand"][int(rows[0])]
-    try:
-        joints = np.stack([np.asarray(cols["joints"][int(i)], dtype=np.float64).reshape(-1)
-                           for i in rows])
-    except ValueError as e:
-        sizes = sorted({np.asarray(cols["joints"][int(i)]).size for i in rows})
-        raise ShapeError(f"joints of hand {hand!r} differ in size: {sizes}") from e
-    t = np.stack([np.asarray(cols["translation"][int(i)], dtype=np.float64) for i in rows])
-    q = np.stack([np.asarray(cols["quaternion_wxyz"][int(i)], dtype=np.float64) for i in rows])
-    success = np.array([cols["success"][int(i)] for i in rows])
-    if success.dtype != bool:
-        raise ShapeError(f"success must be bool, got dtype {success.dtype}")
-    pen = _float_array("max_penetration_m",
-                       [cols["max_penetration_m"][int(i)] for i in rows], 1)
-    penetration_mm(pen)  # validates >= 0
-    reps = unique_representatives(t, q, joints, success, ucfg)
-    ent = grasp_entropy(t, q, joints, joint_limits, success, ecfg)
-    return _SetStats(len(rows), int(success.sum()), int(reps.sum()), ent, float(pen.sum()))
-
-
-def _block(stats: list[_SetStats]) -> dict[str, Any]:
-    n = sum(s.n_grasps for s in stats)
-    n_succ = sum(s.n_success for s in stats)
-    n_uniq = sum(s.n_unique for s in stats)
-    with_succ = [s.entropy for s in stats if s.n_success > 0]
-    return {
-        "n_grasps": n,
-        "n_sets": len(stats),
-        "n_success": n_succ,
-        "success_rate": _nan_to_none(n_succ / n if n else float("nan")),
-        "n_unique_success": n_uniq,
-        "ugr": _nan_to_none(unique_grasp_rate(n_uniq, n)),
-        "entropy": {
-            "joint": _nan_to_none(_nanmean([e.joint for e in with_succ])),
-            "position": _nan_to_none(_nanmean([e.position for e in with_succ])),
-            "orientation": _nan_to_none(_nanmean([e.orientation for e in with_succ])),
-            "n_sets": len(with_succ),
-        },
-        "penetration_mm": _nan_to_none(sum(s.penetration_sum_m for s in stats) / n * 1000.0
-                                       if n else float("nan")),
-    }
-
-
-def _json_key(v: Any) -> str:
-    return v if isinstance(v, str) else str(v.item() if isinstance(v, np.generic) else v)
-
-
-def summarize(table: Mapping[str, Any] | Sequence[Mapping[str, Any]],
-              group_keys: Sequence[str] = ("hand", "grasp_type", "object"), *,
-              joint_limits: Mapping[str, Any] | None = None,
-              unique_cfg: UniqueCfg | None = None,
-              entropy_cfg: EntropyCfg | None = None) -> dict[str, Any]:
-    """The metrics of a per-grasp evaluation table, overall and broken down per group key.
-
-    Args:
-        table: either a mapping of equal-length columns or a sequence of records (mappings),
-            one per generated grasp, with at least: ``hand``, ``grasp_type``, ``object`` (str),
-            ``success`` (bool), ``translation`` (3,) [m], ``quaternion_wxyz`` (4,) (alias
-            ``quaternion``), ``joints`` (D_hand,) [rad] (alias ``joint_values``; D may differ
-            between hands, so a column is a list of arrays) and ``max_penetration_m`` (float
-            >= 0, [m]). Other columns are ignored unless named in ``group_keys``.
-        group_keys: columns to break the metrics down by; each gives ``per_<key>``.
-        joint_limits: hand name -> (D_hand, 2) joint limits [rad], needed for the joint
-            entropy; hands without an entry get ``entropy.joint`` = None.
-        unique_cfg: uniqueness tolerances (default :class:`UniqueCfg`).
-        entropy_cfg: histogram settings (default :class:`EntropyCfg`).
-
-    Returns:
-        ``{"config": {...}, "overall": block, "per_<key>": {value: block}}`` where a block is
-        ``n_grasps, n_sets, n_success, success_rate, n_unique_success, ugr,
-        entropy {joint, position, orientation, n_sets}, penetration_mm``.
-
-        Uniqueness and entropy are computed within each grasp set (one hand, grasp type and
-        object, :data:`SET_KEYS`) restricted to the group's rows; a block sums the sets'
-        counts (so UGR = sum of unique successes / sum of generated grasps), takes each
-        entropy as the unweighted mean over the sets with at least one success, and D as the
-        mean over all the block's grasps. Undefined values (no grasps, no successes, no joint
-        limits) are ``None``, so ``json.dumps`` writes them as null.
-    """
-    ucfg = UniqueCfg() if unique_cfg is None else unique_cfg
-    ecfg = EntropyCfg() if entropy_cfg is None else entropy_cfg
-    limits = {} if joint_limits is None else dict(joint_limits)
-    cols = _columns(table)
-    for k in group_keys:
-        if k not in cols:
-            raise MetricInputError(f"group key {k!r} is not a table column; columns: {sorted(cols)}")
-    n = len(cols["hand"])
-    set_id = [tuple(cols[k][i] for k in SET_KEYS) for i in range(n)]
-
-    def stats_of(rows: np.ndarray) -> list[_SetStats]:
-        by_set: dict[tuple, list[int]] = {}
-        for i in rows:
-            by_set.setdefault(set_id[int(i)], []).append(int(i))
-        return [_set_stats(cols, np.asarray(r), limits.get(s[0]), ucfg, ecfg)
-                for s, r in sorted(by_set.items(), key=lambda kv: tuple(map(str, kv[0])))]
-
-    out: dict[str, Any] = {
-        "config": {"unique": asdict(ucfg),
-                   "entropy": {**asdict(ecfg), "position_range": list(ecfg.position_range)},
-                   "set_keys": list(SET_KEYS)},
-        "overall": _block(stats_of(np.arange(n))),
-    }
-    for k in group_keys:
-        values = cols[k]
-        groups: dict[str, list[int]] = {}
-        for i, v in enumerate(values):
-            groups.setdefault(_json_key(v), []).append(i)
-        out[f"per_{k}"] = {g: _block(stats_of(np.asarray(r))) for g, r in sorted(groups.items())}
-    return out
 
 
 __all__ = [
@@ -606,12 +442,12 @@ __all__ = [
     "EntropyResult",
     "MetricInputError",
     "UniqueCfg",
+    "as_float_array",
     "grasp_entropy",
     "histogram_entropy",
     "penetration_mm",
     "rotation_vector",
     "success_rate",
-    "summarize",
     "unique_grasp_rate",
     "unique_representatives",
 ]

@@ -254,7 +254,7 @@ def evaluate_runs(run_dirs: list[str | os.PathLike], out: str | os.PathLike, cfg
     Raises:
         StoreError: a run directory is not a finished run, or its files are damaged.
     """
-    from graspsmith.rigid.evaluate.metrics import summarize
+    from graspsmith.rigid.evaluate.metrics_summary import summarize
 
     cfg = cfg or EvaluateCfg()
     t0 = time.perf_counter()
