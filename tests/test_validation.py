@@ -40,3 +40,24 @@ def test_rejects_bad_values_naming_field_and_value(call, text):
     with pytest.raises(ConfigError) as info:
         call()
     assert text in str(info.value)
+
+
+def test_array_checks_name_the_field_shape_and_index():
+    import numpy as np
+
+    from graspsmith.errors import NonFiniteError, ShapeError
+    from graspsmith.validation import float_array, int_array, unique_names
+
+    a = float_array("x", np.zeros((2, 3)), (None, 3))
+    assert a.dtype == np.float64 and not a.flags.writeable
+    with pytest.raises(ShapeError, match=r"x must have shape \(\?, 4\), got \(2, 3\)"):
+        float_array("x", np.zeros((2, 3)), (None, 4))
+    bad = np.zeros((2, 3))
+    bad[1, 2] = np.inf
+    with pytest.raises(NonFiniteError, match=r"x holds a non-finite value inf at index \(1, 2\)"):
+        float_array("x", bad, (2, 3))
+    assert int_array("i", [], (0,)).dtype == np.int64
+    with pytest.raises(ShapeError, match="i must hold integers"):
+        int_array("i", [0.5], (1,))
+    with pytest.raises(ConfigError, match=r"duplicate names \['a'\]"):
+        unique_names("n", ["a", "a"])

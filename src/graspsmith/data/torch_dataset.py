@@ -20,8 +20,14 @@ class GraspTable(Protocol):
     """What :class:`GraspCloudDataset` reads of a table
     (:class:`~graspsmith.data.dataset.DatasetTable` is one)."""
 
-    records: np.ndarray
-    joint_values: np.ndarray
+    @property
+    def records(self) -> np.ndarray:
+        """(N,) structured rows with ``object``, ``hand``, ``grasp_type``, ``translation``,
+        ``quaternion_wxyz``, ``energy``."""
+
+    @property
+    def joint_values(self) -> np.ndarray:
+        """(N,) object array of (D_hand,) float joint vectors [rad or m]."""
 
     def __len__(self) -> int: ...
 

@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import torch
 
+from graspsmith.tolerances import tol
+
 #: Below this unsigned distance [m] the gradient direction is the face normal.
-ZERO_DIST = 1e-12
+ZERO_DIST = tol.zero_length
 
 
 def closest_weights(
@@ -106,7 +108,7 @@ def differentiable_gradient_normal(
     e0 = torch.where(r == 4, a, torch.where(r == 5, b, c))
     e1 = torch.where(r == 4, b, torch.where(r == 5, c, a))
     edge = e1 - e0
-    t = ((p - e0) * edge).sum(-1, keepdim=True) / (edge * edge).sum(-1, keepdim=True).clamp_min(1e-300)
+    t = ((p - e0) * edge).sum(-1, keepdim=True) / (edge * edge).sum(-1, keepdim=True).clamp_min(tol.div_guard)
     q_edge = e0 + t.clamp(0.0, 1.0) * edge
     q_vtx = torch.where(r == 1, a, torch.where(r == 2, b, c))
     q_face = p - ((p - a) * fn).sum(-1, keepdim=True) * fn

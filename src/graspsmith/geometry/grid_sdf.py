@@ -28,6 +28,7 @@ from graspsmith.geometry.grid_kernels import trilinear_with_gradient
 from graspsmith.geometry.sdf_cfg import SdfGridCfg
 from graspsmith.ops.registry import Op, register_op
 from graspsmith.tensor_cfg import kernel_array
+from graspsmith.tolerances import tol
 
 if TYPE_CHECKING:
     from graspsmith.geometry.mesh_sdf import MeshSdf
@@ -75,7 +76,7 @@ class SdfGrid:
         hi = sdf.vertices.max(0) + cfg.padding
         voxel = float((hi - lo).max() / (cfg.resolution - 1))
         n = np.maximum(
-            np.ceil((hi - lo) / voxel - 1e-9).astype(int) + 1, 2
+            np.ceil((hi - lo) / voxel - tol.grid_ceil).astype(int) + 1, 2
         )  # samples per axis x, y, z
         axes = [lo[i] + voxel * np.arange(n[i]) for i in range(3)]
         zz, yy, xx = np.meshgrid(axes[2], axes[1], axes[0], indexing="ij")

@@ -43,6 +43,7 @@ from graspsmith.geometry.sdf_result import SignedDistanceResult
 from graspsmith.geometry.warp_backend import warp_kernels
 from graspsmith.ops.registry import Op, register_op
 from graspsmith.tensor_cfg import kernel_array
+from graspsmith.tolerances import tol
 
 
 class _SignedDistanceFn(torch.autograd.Function):
@@ -111,7 +112,7 @@ class MeshSdf:
         tri = v[f]
         n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
         nn = np.linalg.norm(n, axis=1, keepdims=True)
-        self.face_normals = n / np.maximum(nn, 1e-300)
+        self.face_normals = n / np.maximum(nn, tol.div_guard)
         self.vertex_normals = angle_weighted_vertex_normals(v, f, self.face_normals)
         self.sign_band = float(self.cfg.sign_band * np.linalg.norm(v.max(0) - v.min(0)))
         self.face_neighbours = vertex_sharing_faces(f, len(v))

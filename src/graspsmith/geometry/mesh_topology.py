@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from graspsmith.tolerances import tol
+
 
 def edge_neighbours(f: np.ndarray) -> np.ndarray:
     """(F, 3) int64: the face across local edge (v0 v1), (v1 v2), (v2 v0) of each face; the
@@ -53,11 +55,11 @@ def angle_weighted_vertex_normals(v: np.ndarray, f: np.ndarray, fn: np.ndarray) 
         e1 = tri[:, (k + 1) % 3] - tri[:, k]
         e2 = tri[:, (k + 2) % 3] - tri[:, k]
         cosang = np.einsum("ij,ij->i", e1, e2) / np.maximum(
-            np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1), 1e-300
+            np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1), tol.div_guard
         )
         ang = np.arccos(np.clip(cosang, -1.0, 1.0))
         np.add.at(acc, f[:, k], fn * ang[:, None])
-    return acc / np.maximum(np.linalg.norm(acc, axis=1, keepdims=True), 1e-300)
+    return acc / np.maximum(np.linalg.norm(acc, axis=1, keepdims=True), tol.div_guard)
 
 
 __all__ = ["angle_weighted_vertex_normals", "edge_neighbours", "vertex_sharing_faces"]

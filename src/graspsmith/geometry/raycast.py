@@ -10,6 +10,7 @@ import numpy as np
 import trimesh
 
 from graspsmith.errors import DependencyMissingError, ShapeError
+from graspsmith.tolerances import tol
 
 
 def _check_rays(origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -20,7 +21,7 @@ def _check_rays(origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray
     if not (np.isfinite(o).all() and np.isfinite(d).all()):
         raise ShapeError("ray origins/directions contain NaN or inf")
     n = np.linalg.norm(d, axis=1, keepdims=True)
-    if (n < 1e-12).any():
+    if (n < tol.zero_length).any():
         raise ShapeError("ray directions must be non-zero")
     return o, d / n
 
@@ -58,11 +59,6 @@ class RayCaster:
             return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3))
         tri, ray, loc = self._isect.intersects_id(o, d, multiple_hits=True, return_locations=True)
         return np.asarray(tri, np.int64), np.asarray(ray, np.int64), np.asarray(loc, np.float64)
-
-    def count_hits(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
-        """(R,) int: number of triangles each ray crosses."""
-        _, ray, _ = self.all_hits(origins, directions)
-        return np.bincount(ray, minlength=len(np.atleast_2d(origins)))
 
     def first_hit(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Nearest hit per ray.

@@ -22,6 +22,10 @@ import numba
 import numpy as np
 
 from graspsmith.geometry.closest_point import ZERO_DIST
+from graspsmith.tolerances import tol
+
+_DENORMAL_MIN = tol.denormal_min  # module constants: Numba freezes them at compile time
+_DIV_GUARD = tol.div_guard
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")
 
@@ -57,7 +61,7 @@ def closest_features(points, face, wsign, V, F, FN, VN, ENBR, watertight, sign_b
         va = d3 * d6 - d5 * d4
         vb = d5 * d2 - d1 * d6
         vc = d1 * d4 - d3 * d2
-        tiny = 2.2250738585072014e-308
+        tiny = _DENORMAL_MIN
         # region: 0 face, 1/2/3 vertex a/b/c, 4/5/6 edge ab/bc/ca (priority as Ericson's)
         if d1 <= 0 and d2 <= 0:
             region, wb, wc = 1, 0.0, 0.0
@@ -124,7 +128,7 @@ def closest_features(points, face, wsign, V, F, FN, VN, ENBR, watertight, sign_b
                 e0, e1 = ic, ia
             ex, ey, ez = V[e1, 0] - V[e0, 0], V[e1, 1] - V[e0, 1], V[e1, 2] - V[e0, 2]
             el2 = ex * ex + ey * ey + ez * ez
-            tt = ((px - V[e0, 0]) * ex + (py - V[e0, 1]) * ey + (pz - V[e0, 2]) * ez) / max(el2, 1e-300)
+            tt = ((px - V[e0, 0]) * ex + (py - V[e0, 1]) * ey + (pz - V[e0, 2]) * ez) / max(el2, _DIV_GUARD)
             if 0.0 < tt < 1.0:  # q slides along the edge
                 el = np.sqrt(el2)
                 e = (ex / el, ey / el, ez / el)

@@ -69,15 +69,16 @@ def assert_twins_agree(
         raise AssertionError(f"op {op.name!r}: compiled gives {len(out_c)} tensors, torch {len(out_r)}")
     for i, (a, b) in enumerate(zip(out_c, out_r, strict=True)):
         torch.testing.assert_close(a.detach(), b.detach(), rtol=rtol, atol=atol,
-                                   msg=lambda m, i=i: f"op {op.name!r}, output {i}: {m}")
-    grads = []
+                                   msg=_prefix(f"op {op.name!r}, output {i}"))
+    grads: list[tuple[torch.Tensor | None, ...] | None] = []
     for outs, ins in ((out_c, in_c), (out_r, in_r)):
         diff = [t for t in outs if t.requires_grad]
         if not ins or not diff:
             grads.append(None)
             continue
         g = torch.Generator().manual_seed(grad_seed)
-        loss = sum((t * torch.randn(t.shape, generator=g, dtype=t.dtype)).sum() for t in diff)
+        loss = torch.stack([(t * torch.randn(t.shape, generator=g, dtype=t.dtype)).sum().to(torch.float64)
+                            for t in diff]).sum()
         grads.append(torch.autograd.grad(loss, ins, allow_unused=True))
     if (grads[0] is None) != (grads[1] is None):
         raise AssertionError(f"op {op.name!r}: only one twin is differentiable")
@@ -88,7 +89,14 @@ def assert_twins_agree(
                     raise AssertionError(f"op {op.name!r}: input {i} has a gradient in one twin only")
                 continue
             torch.testing.assert_close(ga, gb, rtol=rtol, atol=atol,
-                                       msg=lambda m, i=i: f"op {op.name!r}, gradient of input {i}: {m}")
+                                       msg=_prefix(f"op {op.name!r}, gradient of input {i}"))
+
+
+def _prefix(where: str) -> Callable[[str], str]:
+    """An ``assert_close`` message that names where the difference is."""
+    def msg(m: str) -> str:
+        return f"{where}: {m}"
+    return msg
 
 
 __all__ = ["assert_twins_agree", "flatten_tensors"]

@@ -35,13 +35,14 @@ from graspsmith.ops.registry import Op, register_op
 from graspsmith.rigid.energy.force_closure_cfg import ForceClosureCfg
 from graspsmith.rigid.energy.force_closure_kernels import cone_wrench_matrix
 from graspsmith.rigid.energy.qp import solve_box_lsq
+from graspsmith.tolerances import tol
 
 #: Below this norm a normal is treated as missing (the sample is flagged) [-].
-MIN_NORMAL_NORM = 1e-12
+MIN_NORMAL_NORM = tol.zero_length
 #: Within this distance of n = −z, Frisvad's frame switches to its limit value [-].
 FRAME_POLE_EPS = 1e-12
 #: Below this (relative) tangential length a tangent reference is ignored for that contact.
-REFERENCE_TANGENT_EPS = 1e-6
+REFERENCE_TANGENT_EPS = tol.reference_parallel
 
 
 @dataclass(frozen=True)
@@ -112,7 +113,7 @@ def tangent_frame_from_reference(normals: torch.Tensor, reference: torch.Tensor)
     """
     proj = reference - (reference * normals).sum(-1, keepdim=True) * normals
     norm = proj.norm(dim=-1, keepdim=True)
-    good = norm > REFERENCE_TANGENT_EPS * reference.norm(dim=-1, keepdim=True).clamp_min(1e-30)
+    good = norm > REFERENCE_TANGENT_EPS * reference.norm(dim=-1, keepdim=True).clamp_min(tol.div_guard_f32)
     t1 = proj / torch.where(good, norm, torch.ones_like(norm))
     t2 = torch.linalg.cross(normals, t1)
     t = torch.stack([t1, t2], -2)
@@ -328,7 +329,7 @@ def fibonacci_sphere(n: int, dtype: torch.dtype = torch.float64, device=None) ->
 
 
 def _unit(v: torch.Tensor) -> torch.Tensor:
-    return v / v.norm(dim=-1, keepdim=True).clamp_min(1e-12)
+    return v / v.norm(dim=-1, keepdim=True).clamp_min(tol.zero_length)
 
 
 def _tdg_metric(arm: torch.Tensor, n: torch.Tensor, cfg: ForceClosureCfg):
@@ -368,7 +369,7 @@ def _tdg_metric(arm: torch.Tensor, n: torch.Tensor, cfg: ForceClosureCfg):
     pn = perp.norm(dim=-1, keepdim=True)
     rim = e0 + mu * _unit(perp)
     inside = e0 + perp / cn.clamp_min(math.cos(half_angle) / 2)
-    shrink = pn / (pn - 2 * mu * cn.clamp(max=0)).clamp_min(1e-12)
+    shrink = pn / (pn - 2 * mu * cn.clamp(max=0)).clamp_min(tol.zero_length)
     q = torch.where(r1, inside, torch.where(r3, shrink * rim, rim))  # (B, P, C, 3)
     w = torch.einsum("bcka,bpca->bpck", G, q)  # (B, P, C, 6)
     if cfg.tdg_density:

@@ -22,6 +22,9 @@ import numpy as np
 import torch
 
 from graspsmith.tensor_cfg import kernel_array
+from graspsmith.tolerances import tol
+
+_DIV_GUARD_F32 = tol.div_guard_f32  # Numba freezes it at compile time
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")
 
@@ -38,7 +41,7 @@ def _frames(n, r, eps, t1, t2, qn):  # pragma: no cover - compiled
             d = rx * nx + ry * ny + rz * nz
             qx, qy, qz = rx - d * nx, ry - d * ny, rz - d * nz
             q = math.sqrt(qx * qx + qy * qy + qz * qz)
-            if not q > eps * max(math.sqrt(rx * rx + ry * ry + rz * rz), 1e-30):
+            if not q > eps * max(math.sqrt(rx * rx + ry * ry + rz * rz), _DIV_GUARD_F32):
                 return False
             qn[b, c] = q
             ax, ay, az = qx / q, qy / q, qz / q

@@ -57,6 +57,7 @@ from graspsmith.backend import Backend, dispatch
 from graspsmith.errors import ConfigError, ShapeError
 from graspsmith.ops.registry import Op, register_op
 from graspsmith.rigid.energy import qp_cfg, qp_numba
+from graspsmith.tolerances import tol
 
 _LOG = logging.getLogger(__name__)
 
@@ -133,7 +134,7 @@ def _certificate(W, gamma, lower, upper):
     a = _mtv(W, v)  # (B, n) = Wᵀv
     m = torch.minimum(a * lower, a * upper).sum(-1)
     bound = torch.where(
-        value > 0, m.clamp_min(0) ** 2 / value.clamp_min(1e-300), torch.zeros_like(m)
+        value > 0, m.clamp_min(0) ** 2 / value.clamp_min(tol.div_guard), torch.zeros_like(m)
     )
     return value, torch.minimum(bound, value), a
 

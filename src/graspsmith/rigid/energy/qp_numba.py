@@ -41,6 +41,11 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from graspsmith.tolerances import tol
+
+_DIV_GUARD = tol.div_guard  # module constants: Numba freezes them at compile time
+_BOUND_REL = tol.box_bound_rel
+
 #: The first early polish is tried once the certified relative gap is below this; each
 #: failed try defers the next until the gap has shrunk by POLISH_TRY_FACTOR again.
 POLISH_TRY_GAP = 1e-3
@@ -124,7 +129,7 @@ def _certificate(W, x, lo, hi, g):  # pragma: no cover - compiled
             a += W[i, c] * v[i]
         g[c] = a
         mm += min(a * lo[c], a * hi[c])
-    bound = min(max(mm, 0.0) ** 2 / max(value, 1e-300), value)
+    bound = min(max(mm, 0.0) ** 2 / max(value, _DIV_GUARD), value)
     return value, bound
 
 
@@ -313,7 +318,7 @@ def bvls_finish(W, lo, hi, x, max_outer):  # pragma: no cover - compiled
     m, n = W.shape
     state = np.zeros(n, dtype=np.int64)  # 0 free, -1 at lower, +1 at upper
     for c in range(n):
-        tiny = 1e-12 * (hi[c] - lo[c])
+        tiny = _BOUND_REL * (hi[c] - lo[c])
         if x[c] <= lo[c] + tiny:
             state[c], x[c] = -1, lo[c]
         elif x[c] >= hi[c] - tiny:
@@ -375,7 +380,7 @@ def bvls_finish(W, lo, hi, x, max_outer):  # pragma: no cover - compiled
                 break
             for c in range(n):  # hold the variables the step brought to a bound
                 if state[c] == 0:
-                    tiny = 1e-12 * (hi[c] - lo[c])
+                    tiny = _BOUND_REL * (hi[c] - lo[c])
                     if c == hit or x[c] <= lo[c] + tiny or x[c] >= hi[c] - tiny:
                         if x[c] - lo[c] <= hi[c] - x[c]:
                             state[c], x[c] = -1, lo[c]
@@ -410,14 +415,14 @@ def _solve_one(W, lo, hi, tol_rel, tol_abs, max_iter, stb, refine, refine_predic
     for _ in range(max_iter):
         if bv - bb <= tol_abs + tol_rel * bv:
             break
-        if polish and bv - bb <= next_try * max(bv, 1e-300):
+        if polish and bv - bb <= next_try * max(bv, _DIV_GUARD):
             # Crossover: once the interior point is close, the active set is usually
             # identified and the polish lands on the exact optimum; stop if it certifies.
             pv, pb = _polish(W, best, lo, hi, bv, bb, snap, x_out)
             if pv - pb <= tol_abs + tol_rel * pv:
                 bv, bb, polished = pv, pb, True
                 break
-            next_try = (bv - bb) / max(bv, 1e-300) * POLISH_TRY_FACTOR
+            next_try = (bv - bb) / max(bv, _DIV_GUARD) * POLISH_TRY_FACTOR
         _mehrotra_step(W, S, lo, hi, stb, refine, refine_predictor, new)
         for c in range(n):
             xc[c] = min(max(new[0, c], lo[c]), hi[c])
@@ -437,9 +442,7 @@ def _solve_one(W, lo, hi, tol_rel, tol_abs, max_iter, stb, refine, refine_predic
         if vn - bn <= bv - bb:  # keep the iterate with the smallest certified gap
             best[:] = S
             bv, bb = vn, bn
-    if polished:
-        pass
-    elif polish:
+    if polish and not polished:  # (an early polish that certified left its γ in x_out)
         bv, bb = _polish(W, best, lo, hi, bv, bb, snap, x_out)
         if not bv - bb <= tol_abs + tol_rel * bv:
             # not converged: finish with an active-set method from the best iterate; kept
@@ -450,7 +453,7 @@ def _solve_one(W, lo, hi, tol_rel, tol_abs, max_iter, stb, refine, refine_predic
             if np.isfinite(vf) and np.isfinite(bf) and vf - bf < bv - bb:
                 x_out[:] = xf
                 bv, bb = vf, bf
-    else:
+    elif not polish:
         for c in range(n):
             x_out[c] = min(max(best[0, c], lo[c]), hi[c])
     # KKT residual: dual residual at the returned γ and complementarity of the iterate.
