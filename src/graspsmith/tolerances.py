@@ -34,6 +34,8 @@ class Tolerances:
             metrics before they normalise it (looser: tables from other tools) [1].
         box_bound_rel: relative distance to a QP box bound below which a variable sits on
             it (the compiled kernel's active-set finish) [1].
+        sqrt_guard: smallest squared length taken under a square root, so that its
+            gradient stays finite at zero [m²].
     """
 
     div_guard: float = 1e-300
@@ -45,6 +47,7 @@ class Tolerances:
     quat_norm_store: float = 1e-4
     quat_norm_metrics: float = 1e-3
     box_bound_rel: float = 1e-12
+    sqrt_guard: float = 1e-24
 
 
 #: The one instance.

@@ -40,7 +40,7 @@ from graspsmith.tolerances import tol
 #: Below this norm a normal is treated as missing (the sample is flagged) [-].
 MIN_NORMAL_NORM = tol.zero_length
 #: Within this distance of n = −z, Frisvad's frame switches to its limit value [-].
-FRAME_POLE_EPS = 1e-12
+FRAME_POLE_EPS = tol.zero_length
 #: Below this (relative) tangential length a tangent reference is ignored for that contact.
 REFERENCE_TANGENT_EPS = tol.reference_parallel
 

@@ -13,6 +13,7 @@ from graspsmith.ops.registry import Op, register_op
 from graspsmith.rigid.energy.geom_penetration_kernels import deepest_geom_hits
 from graspsmith.rigid.energy.penetration_kernels import deepest_sphere_hits, overlapping_pairs
 from graspsmith.tensor_cfg import kernel_array
+from graspsmith.tolerances import tol
 
 #: Relative margin (of |p|^2 + |c|^2) on the expanded squared distance when preselecting
 #: object points that may lie in a sphere; far above float32 round-off of the expansion.
@@ -165,7 +166,7 @@ def object_in_geoms_depth(
 
 
 def _safe_norm(x: torch.Tensor) -> torch.Tensor:
-    return (x * x).sum(-1).clamp_min(1e-24).sqrt()
+    return (x * x).sum(-1).clamp_min(tol.sqrt_guard).sqrt()
 
 
 def object_in_geoms_energy(
