@@ -20,6 +20,9 @@ import pytest
 from graspsmith.errors import ConfigError, ShapeError
 from graspsmith.hands import load_hand
 from graspsmith.objects import load_object
+from graspsmith.rigid.evaluate import grid as G
+from graspsmith.rigid.evaluate import html_index as HI
+from graspsmith.rigid.evaluate import plots as P
 from graspsmith.rigid.evaluate import render as R
 from graspsmith.rigid.evaluate.evaluate_cfg import ProtocolCfg, servo_for
 from graspsmith.rigid.evaluate.object_collision import convex_decomposition
@@ -88,8 +91,9 @@ def test_render_shape_content_and_tint(box_scene):
         assert img.reshape(-1, 3).std(axis=0).max() > 10.0, "a uniform image"
     green_ok, green_bad = _colour_fraction(ok, R.SUCCESS_RGBA), _colour_fraction(bad, R.SUCCESS_RGBA)
     red_ok, red_bad = _colour_fraction(ok, R.FAILURE_RGBA), _colour_fraction(bad, R.FAILURE_RGBA)
-    assert green_ok > 0.02 and green_bad < 0.2 * green_ok, (green_ok, green_bad)
-    assert red_bad > 0.02 and red_ok < 0.2 * red_bad, (red_ok, red_bad)
+    # The whole gripper is framed, so the 4 cm box covers about 2 % of the image.
+    assert green_ok > 0.01 and green_bad < 0.2 * green_ok, (green_ok, green_bad)
+    assert red_bad > 0.01 and red_ok < 0.2 * red_bad, (red_ok, red_bad)
     assert _colour_fraction(unknown, R.SUCCESS_RGBA) < 0.2 * green_ok
     # Contacts draw yellow markers and blue arrows.
     yellow = lambda im: float(np.mean((im[..., 0] > 180) & (im[..., 1] > 150) & (im[..., 2] < 90)))  # noqa: E731
@@ -107,6 +111,55 @@ def test_render_grasp_matches_renderer_and_pose(box_scene):
     # The grasp is placed as a trial places it: the object at the inverse hand pose.
     set_grasp_pose(scene, g)
     assert scene.data.qpos[scene.object_qpos[:3]] == pytest.approx(-g.translation)
+
+
+def _border_is_background(img: np.ndarray, width: int = 2) -> bool:
+    border = np.concatenate([img[:width].reshape(-1, 3), img[-width:].reshape(-1, 3),
+                             img[:, :width].reshape(-1, 3), img[:, -width:].reshape(-1, 3)])
+    return bool((np.abs(border.astype(int) - np.array(R.BACKGROUND_RGB)).max(axis=1) < 8).all())
+
+
+def test_fitted_camera_shows_the_whole_hand(box_scene):
+    """With ``fit`` (the default) no hand or object pixel touches the image border, from
+    several directions, and the scene spans most of the image's height or width (perspective leaves some room); the old
+    object-centred camera crops the gripper."""
+    scene, g, pts, nrm = box_scene
+    for az, el in ((-60.0, 30.0), (30.0, 10.0), (150.0, 60.0)):
+        with R.GraspRenderer(scene, R.ViewCfg(width=W, height=H, azimuth=az, elevation=el)) as r:
+            img = r.render(g, success=True)
+        assert _border_is_background(img), (az, el)
+        fg = (np.abs(img.astype(int) - np.array(R.BACKGROUND_RGB)).max(axis=2) >= 8)
+        rows, cols = np.flatnonzero(fg.any(axis=1)), np.flatnonzero(fg.any(axis=0))
+        assert max((rows[-1] - rows[0]) / H, (cols[-1] - cols[0]) / W) > 0.6, (az, el)
+    with R.GraspRenderer(scene, R.ViewCfg(width=W, height=H, fit=False)) as r:
+        assert not _border_is_background(r.render(g, success=True))
+
+
+def test_render_state_follows_the_simulation(box_scene):
+    """``render_state`` draws a given qpos through a fixed camera: moving the object moves
+    its pixels; the push arrow adds magenta; a wrong qpos shape is refused."""
+    scene, g, pts, nrm = box_scene
+    set_grasp_pose(scene, g)
+    q0 = scene.data.qpos.copy()
+    with R.GraspRenderer(scene, R.ViewCfg(width=W, height=H)) as r:
+        frame = r.camera_frame(q0)
+        a = r.render_state(q0, frame, success=True)
+        q1 = q0.copy()
+        q1[scene.object_qpos[2]] += 0.03
+        b = r.render_state(q1, frame, success=True)
+        c = r.render_state(q0, frame, success=True, push=np.array([0.0, 0.0, 1.0]))
+        with pytest.raises(ShapeError, match="qpos"):
+            r.render_state(q0[:-1], frame)
+    np.testing.assert_array_equal(a, r_again(scene, g))
+    assert np.mean(np.any(a != b, axis=2)) > 0.005
+    magenta = lambda im: float(np.mean((im[..., 0] > 130) & (im[..., 2] > 130) & (im[..., 1] < 110)))  # noqa: E731
+    assert magenta(c) > magenta(a) + 0.001, (magenta(c), magenta(a))
+
+
+def r_again(scene, g) -> np.ndarray:
+    """The grasp rendered by ``render`` (the same framing as a state at the grasp pose)."""
+    with R.GraspRenderer(scene, R.ViewCfg(width=W, height=H)) as r:
+        return r.render(g, success=True)
 
 
 def test_render_rejects_bad_contacts(box_scene):
@@ -138,13 +191,13 @@ def test_gl_backend_respects_user(monkeypatch):
 def test_grid_layout_and_png(box_scene, tmp_path):
     scene, g, pts, nrm = box_scene
     imgs = [np.full((10, 20, 3), v, np.uint8) for v in (0, 100, 200)]
-    grid = R.grasp_grid(imgs, ["a", "b", "c"], ncols=2, label_height=12, pad=1)
+    grid = G.grasp_grid(imgs, ["a", "b", "c"], ncols=2, label_height=12, pad=1)
     assert grid.shape == (2 * (10 + 12 + 2), 2 * (20 + 2), 3)
     assert (grid[1 + 12: 1 + 12 + 10, 1:21] == 0).all()  # first tile, below its label
-    assert (grid[24 + 13: 24 + 23, 23:43] == R._GRID_RGB).all()  # the empty fourth cell
+    assert (grid[24 + 13: 24 + 23, 23:43] == G.GRID_RGB).all()  # the empty fourth cell
     with pytest.raises(ShapeError, match="image 1"):
-        R.grasp_grid([imgs[0], np.zeros((5, 5, 3), np.uint8)], None, 2)
-    out = R.write_grasp_grid(tmp_path / "grid.png", scene, [g, g, g], success=[True, False, None],
+        G.grasp_grid([imgs[0], np.zeros((5, 5, 3), np.uint8)], None, 2)
+    out = G.write_grasp_grid(tmp_path / "grid.png", scene, [g, g, g], success=[True, False, None],
                              contact_points=np.stack([pts] * 3), contact_normals=np.stack([nrm] * 3),
                              ncols=3, view=R.ViewCfg(width=W, height=H))
     from PIL import Image
@@ -157,7 +210,7 @@ def _write_history(path: Path, n: int = 50) -> None:
     rng = np.random.default_rng(0)
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(R.HISTORY_COLUMNS)
+        w.writerow(P.HISTORY_COLUMNS)
         for s in range(n):
             e = 10.0 * np.exp(-s / 15) + 0.1
             w.writerow([s, e, 0.5 * e, rng.uniform(0.2, 0.8), int(s % 10 == 0), 18 * 0.95 ** s,
@@ -168,17 +221,17 @@ def test_plot_energy_history(tmp_path):
     a, b = tmp_path / "batch_0000.csv", tmp_path / "batch_0001.csv"
     _write_history(a)
     _write_history(b, 30)
-    cols = R.read_history(a)
-    assert set(cols) == set(R.HISTORY_COLUMNS) and len(cols["step"]) == 50
-    out = R.plot_energy_history([a, b], tmp_path / "energy.png", title="synthetic")
+    cols = P.read_history(a)
+    assert set(cols) == set(P.HISTORY_COLUMNS) and len(cols["step"]) == 50
+    out = P.plot_energy_history([a, b], tmp_path / "energy.png", title="synthetic")
     assert out.stat().st_size > 10_000
-    R.plot_energy_history({c: v[:5] for c, v in cols.items()}, tmp_path / "one.png")
+    P.plot_energy_history({c: v[:5] for c, v in cols.items()}, tmp_path / "one.png")
     with open(tmp_path / "bad.csv", "w") as f:
         f.write("step,energy_mean\n0,1\n")
     with pytest.raises(ShapeError, match="energy_min"):
-        R.plot_energy_history(tmp_path / "bad.csv", tmp_path / "x.png")
+        P.plot_energy_history(tmp_path / "bad.csv", tmp_path / "x.png")
     with pytest.raises(ShapeError, match="length"):
-        R.plot_energy_history({**cols, "acceptance": cols["acceptance"][:3]}, tmp_path / "x.png")
+        P.plot_energy_history({**cols, "acceptance": cols["acceptance"][:3]}, tmp_path / "x.png")
 
 
 def _summary(rates: dict[str, tuple[float | None, float | None]]) -> dict:
@@ -191,10 +244,10 @@ def _summary(rates: dict[str, tuple[float | None, float | None]]) -> dict:
 def test_plot_success_per_hand(tmp_path):
     metrics = {"graspqp": _summary({"allegro": (0.6, 0.5), "robotiq_2f85": (0.3, None)}),
                "dexgraspbench": _summary({"allegro": (0.4, 0.3)})}
-    out = R.plot_success_per_hand(metrics, tmp_path / "success.png")
+    out = P.plot_success_per_hand(metrics, tmp_path / "success.png")
     assert out.stat().st_size > 5_000
     with pytest.raises(ShapeError, match="per_hand"):
-        R.plot_success_per_hand({"graspqp": {"overall": {}}}, tmp_path / "x.png")
+        P.plot_success_per_hand({"graspqp": {"overall": {}}}, tmp_path / "x.png")
 
 
 def _chromium() -> str | None:
@@ -205,18 +258,18 @@ def test_index_html(tmp_path):
     rep = tmp_path / "report"
     (rep / "img").mkdir(parents=True)
     rng = np.random.default_rng(1)
-    R.write_png(rep / "img" / "tile.png", rng.integers(0, 255, (60, 80, 3), dtype=np.uint8))
+    G.write_png(rep / "img" / "tile.png", rng.integers(0, 255, (60, 80, 3), dtype=np.uint8))
     metrics = {"graspqp": _summary({"allegro": (0.6, 0.5)})}
-    R.plot_success_per_hand(metrics, rep / "success.png")
-    out = R.write_index_html(rep, [
-        R.ReportSection("Headline metrics", table=R.headline_table(metrics), text="a <b> & c"),
-        R.ReportSection("Grasps", images=("img/tile.png", str(rep / "success.png"))),
+    P.plot_success_per_hand(metrics, rep / "success.png")
+    out = HI.write_index_html(rep, [
+        HI.ReportSection("Headline metrics", table=HI.headline_table(metrics), text="a <b> & c"),
+        HI.ReportSection("Grasps", images=("img/tile.png", str(rep / "success.png"))),
     ])
     text = out.read_text()
     assert 'src="img/tile.png"' in text and 'src="success.png"' in text
     assert "a &lt;b&gt; &amp; c" in text and "0.600" in text and "graspqp / allegro" in text
     with pytest.raises(ConfigError, match="outside"):
-        R.write_index_html(rep, [R.ReportSection("x", images=(str(tmp_path / "y.png"),))])
+        HI.write_index_html(rep, [HI.ReportSection("x", images=(str(tmp_path / "y.png"),))])
 
 
 def test_index_html_renders_in_chromium(tmp_path):
@@ -225,8 +278,8 @@ def test_index_html_renders_in_chromium(tmp_path):
         pytest.skip("headless Chromium is not installed (Debian: apt-get install chromium)")
     rep = tmp_path / "report"
     rep.mkdir()
-    R.write_png(rep / "tile.png", np.full((120, 160, 3), (30, 190, 70), np.uint8))
-    out = R.write_index_html(rep, [R.ReportSection("Grasps", images=("tile.png",),
+    G.write_png(rep / "tile.png", np.full((120, 160, 3), (30, 190, 70), np.uint8))
+    out = HI.write_index_html(rep, [HI.ReportSection("Grasps", images=("tile.png",),
                                                    table={"graspqp / allegro": {"UGR": 0.5}})])
     shot = tmp_path / "shot.png"
     with tempfile.TemporaryDirectory() as profile:

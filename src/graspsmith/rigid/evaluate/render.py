@@ -1,16 +1,17 @@
-"""Pictures of rigid-grasp evaluations: MuJoCo offscreen renders, grids, plots, an HTML index.
+"""Offscreen MuJoCo renders of rigid grasps in their test scene.
 
 * :class:`GraspRenderer` / :func:`render_grasp` draw one grasp in its test scene
   (:mod:`~graspsmith.rigid.evaluate.scene`), placed exactly as a trial places it
   (:func:`~graspsmith.rigid.evaluate.trial.set_grasp_pose`: the stored grasp configuration,
-  before any simulation). The camera is fixed in the **object frame**, so the object looks
-  the same in every tile of an object's grid and the hands differ. The object is tinted by
-  the outcome (green success, red failure, grey unknown); contacts are yellow spheres, the
-  outward surface normals blue arrows.
-* :func:`grasp_grid` / :func:`write_grasp_grid` tile renders into one labelled PNG.
-* :func:`plot_energy_history` plots a synthesis history (``RUN/history/batch_KKKK.csv``,
-  columns :data:`HISTORY_COLUMNS`); :func:`plot_success_per_hand` the success rate and UGR
-  per hand and protocol; :func:`write_index_html` a static page linking the pictures.
+  before any simulation), or any simulated state of it (:meth:`GraspRenderer.render_state`,
+  used by :mod:`~graspsmith.rigid.evaluate.view`). The camera's direction is fixed in the
+  **object frame**, so the object looks the same in every tile of an object's grid and the
+  hands differ; its distance is fitted to the bounding sphere of hand and object, so no
+  hand is cropped. The object is tinted by the outcome (green success, red failure, grey
+  unknown); contacts are yellow spheres, the outward surface normals blue arrows.
+* Grids of renders: :mod:`~graspsmith.rigid.evaluate.grid`; plots:
+  :mod:`~graspsmith.rigid.evaluate.plots`; the HTML index:
+  :mod:`~graspsmith.rigid.evaluate.html_index`.
 
 Offscreen OpenGL: the ``MUJOCO_GL`` environment variable chooses the backend when it is set
 (``egl``, ``osmesa`` or ``glfw``). When it is not, the first render selects ``egl``, which
@@ -22,21 +23,16 @@ early, so the context class is picked here explicitly instead of relying on that
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import html
 import importlib
 import math
 import os
-from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import mujoco
 import numpy as np
 
-from graspsmith.data.atomic import atomic_path, atomic_write_bytes
 from graspsmith.errors import ConfigError, DependencyMissingError, ShapeError
 from graspsmith.rigid.evaluate.scene import GraspScene
 from graspsmith.rigid.evaluate.trial import GraspInput, set_grasp_pose
@@ -44,20 +40,14 @@ from graspsmith.rigid.evaluate.trial import GraspInput, set_grasp_pose
 #: Debian packages of headless EGL rendering on Mesa (llvmpipe when there is no GPU).
 EGL_PACKAGES = ("libegl1", "libopengl0", "libegl-mesa0", "libgl1-mesa-dri")
 
-#: Columns of a synthesis history file ``RUN/history/batch_KKKK.csv``, in this order.
-HISTORY_COLUMNS = ("step", "energy_mean", "energy_min", "acceptance", "resets", "temperature",
-                   "step_size")
-#: Optional history columns: batch medians of the energy terms (written since 2026-12-15).
-TERM_COLUMNS = ("median_fc", "median_dis", "median_pen", "median_spen", "median_joints")
-
 #: Object tint by outcome (RGBA in [0, 1]).
 SUCCESS_RGBA = (0.20, 0.75, 0.30, 1.0)
 FAILURE_RGBA = (0.85, 0.20, 0.20, 1.0)
 UNKNOWN_RGBA = (0.60, 0.60, 0.60, 1.0)
 CONTACT_RGBA = (1.00, 0.85, 0.05, 1.0)
 NORMAL_RGBA = (0.10, 0.35, 1.00, 1.0)
+PUSH_RGBA = (0.85, 0.25, 0.85, 1.0)
 BACKGROUND_RGB = (255, 255, 255)
-_GRID_RGB = (215, 215, 215)
 
 _GL_MODULES = {"egl": "mujoco.egl", "osmesa": "mujoco.osmesa", "glfw": "mujoco.glfw"}
 _GL_OFF = ("disable", "disabled", "off", "false", "0")
@@ -104,20 +94,26 @@ def _gl_context(width: int, height: int) -> Any:
 class ViewCfg:
     """Camera and drawing settings of a grasp render.
 
-    The camera looks at the centre of the object's bounding box from the direction
-    (``azimuth``, ``elevation``) of the **object frame** (azimuth about the object's +z from
-    its +x, elevation above its xy-plane), with the object's +z up on screen.
+    The camera looks from the direction (``azimuth``, ``elevation``) of the **object
+    frame** (azimuth about the object's +z from its +x, elevation above its xy-plane), with
+    the object's +z up on screen. With ``fit`` (the default) it looks at the centre of the
+    bounding box of hand and object and stands just far enough away for their bounding
+    sphere to fit the image, so no part of the hand is cropped; without, it looks at the
+    object's centre from ``distance`` object radii.
 
     Attributes:
         width, height: image size [px].
         azimuth: [deg]. elevation: [deg], in (-90, 90).
-        distance: camera distance in radii of the object's bounding sphere (> 1); the
-            default also frames a hand a bit larger than the object.
+        fit: frame hand and object together (see above).
+        margin: with ``fit``, the bounding sphere's radius times this fills the shorter side
+            of the image (>= 1).
+        distance: without ``fit``, the camera distance in radii of the object's bounding
+            sphere (> 1).
         fovy: vertical field of view [deg].
         hand_alpha: opacity of the hand geoms in [0, 1] (below 1 shows contacts behind
             fingers).
-        contact_radius: contact sphere radius [m]; None: 5 % of the object's radius,
-            clipped to [2, 6] mm.
+        contact_radius: contact sphere radius [m]; None: 2.5 % of the framed half height
+            or width (the larger), clipped to [2, 10] mm.
         normal_length: normal arrow length [m]; None: 50 % of the object's radius, clipped
             to [1.5, 5] cm.
     """
@@ -126,6 +122,8 @@ class ViewCfg:
     height: int = 240
     azimuth: float = -60.0
     elevation: float = 30.0
+    fit: bool = True
+    margin: float = 1.05
     distance: float = 4.0
     fovy: float = 45.0
     hand_alpha: float = 0.8
@@ -141,6 +139,8 @@ class ViewCfg:
             raise ConfigError(f"ViewCfg.elevation must lie in (-90, 90) deg, got {self.elevation}")
         if not (self.distance > 1.0 and math.isfinite(self.distance)):
             raise ConfigError(f"ViewCfg.distance must be a finite number > 1 (object radii), got {self.distance}")
+        if not (1.0 <= self.margin <= 10.0):
+            raise ConfigError(f"ViewCfg.margin must lie in [1, 10], got {self.margin}")
         if not 1.0 <= self.fovy <= 150.0:
             raise ConfigError(f"ViewCfg.fovy must lie in [1, 150] deg, got {self.fovy}")
         if not 0.0 <= self.hand_alpha <= 1.0:
@@ -167,6 +167,21 @@ def _object_points(m: mujoco.MjModel, geoms: np.ndarray) -> np.ndarray:
     return np.concatenate(pts)
 
 
+def _geom_points(m: mujoco.MjModel, geoms: np.ndarray) -> list[tuple[int, np.ndarray]]:
+    """(geom id, (V, 3) points in the geom's frame [m]) whose box bounds each geom: a mesh's
+    vertices, else the corners of the box around its bounding sphere."""
+    out = []
+    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=np.float64)
+    for g in geoms:
+        mid = int(m.geom_dataid[g])
+        if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and mid >= 0:
+            a = int(m.mesh_vertadr[mid])
+            out.append((int(g), np.asarray(m.mesh_vert[a: a + int(m.mesh_vertnum[mid])], dtype=np.float64)))
+        else:
+            out.append((int(g), float(m.geom_rbound[g]) * corners))
+    return out
+
+
 def _as_points(name: str, a: Any) -> np.ndarray | None:
     if a is None:
         return None
@@ -176,6 +191,29 @@ def _as_points(name: str, a: Any) -> np.ndarray | None:
     if not np.isfinite(arr).all():
         raise ShapeError(f"{name} must be finite")
     return arr
+
+
+@dataclass(frozen=True)
+class CameraFrame:
+    """Where the camera of a render looks, fixed for a sequence of frames.
+
+    Attributes:
+        p_wo: (3,) object origin in the scene's world (the hand frame) [m].
+        R_wo: (3, 3) object frame -> world rotation.
+        centre: (3,) the point looked at, object frame [m].
+        half_extent: (3,) half sizes [m] of the box around ``centre`` that the image must
+            show, along the camera's right, up and backward axes.
+    """
+
+    p_wo: np.ndarray
+    R_wo: np.ndarray
+    centre: np.ndarray
+    half_extent: np.ndarray
+
+    @property
+    def radius(self) -> float:
+        """Radius of the box's bounding sphere [m]."""
+        return float(np.linalg.norm(self.half_extent))
 
 
 class GraspRenderer:
@@ -198,6 +236,8 @@ class GraspRenderer:
         self._scene = dataclasses.replace(scene, data=mujoco.MjData(m))
         self._object_geoms = {int(g) for g in scene.object_geoms}
         pts = _object_points(m, scene.object_geoms)
+        self._object_pts = pts  # (P, 3) object frame [m]
+        self._hand_geoms = _geom_points(m, np.flatnonzero(scene.hand_body_mask[m.geom_bodyid]))
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         self.object_centre = 0.5 * (lo + hi)  # (3,) object frame [m]
         self.object_radius = max(0.5 * float(np.linalg.norm(hi - lo)), 1e-4)  # [m]
@@ -229,20 +269,66 @@ class GraspRenderer:
             self._gl.free()
             self._gl = None
 
-    def _camera(self, p_wo: np.ndarray, R_wo: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Camera position, forward and up in the scene's world frame [m]."""
+    def _view_axes(self) -> np.ndarray:
+        """(3, 3) rows: the camera's right, up and backward (towards the camera) axes in the
+        object frame."""
         v = self.view
         az, el = math.radians(v.azimuth), math.radians(v.elevation)
-        to_cam = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
-        up = np.array([0.0, 0.0, 1.0]) - math.sin(el) * to_cam
+        back = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+        up = np.array([0.0, 0.0, 1.0]) - math.sin(el) * back
         up /= np.linalg.norm(up)
-        look = p_wo + R_wo @ self.object_centre
-        pos = look + v.distance * self.object_radius * (R_wo @ to_cam)
-        return pos, -(R_wo @ to_cam), R_wo @ up
+        return np.stack([np.cross(-back, up), up, back])
+
+    def _hand_points(self) -> np.ndarray:
+        """(P, 3) world points of the hand's geoms in the current ``data``: mesh vertices,
+        and the bounding-sphere box corners of primitives."""
+        d = self._scene.data
+        out = [np.zeros((0, 3))]
+        for g, local in self._hand_geoms:
+            R = d.geom_xmat[g].reshape(3, 3)
+            out.append(local @ R.T + d.geom_xpos[g])
+        return np.concatenate(out)
+
+    def camera_frame(self, qpos: np.ndarray | None = None) -> CameraFrame:
+        """The camera that frames hand and object in state ``qpos`` ((nq,), the scene's
+        generalized coordinates; default: the renderer's last drawn state)."""
+        s, v = self._scene, self.view
+        d = s.data
+        if qpos is not None:
+            self._set_qpos(qpos)
+        p_wo = d.xpos[s.object_body].copy()
+        R_wo = d.xmat[s.object_body].reshape(3, 3).copy()
+        axes = self._view_axes()
+        if not v.fit:
+            r = self.object_radius
+            return CameraFrame(p_wo, R_wo, self.object_centre.copy(), np.array([r, r, r]))
+        hand_o = (self._hand_points() - p_wo) @ R_wo  # (P, 3) object frame
+        pts = np.concatenate([self._object_pts, hand_o]) @ axes.T  # (P, 3) view axes
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        centre = axes.T @ (0.5 * (lo + hi))
+        return CameraFrame(p_wo, R_wo, centre, np.maximum(0.5 * (hi - lo), 1e-4))
+
+    def _camera(self, f: CameraFrame) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """Camera position, forward and up in the scene's world frame [m], and its distance
+        from the point looked at [m]."""
+        v = self.view
+        right, up, back = self._view_axes()
+        if v.fit:
+            # The box's near face at the distance where its half width and height fit the
+            # frustum: every point behind that face then lies inside the image.
+            tan_v = math.tan(math.radians(v.fovy) / 2)
+            tan_h = tan_v * v.width / v.height
+            hx, hy, hz = v.margin * f.half_extent
+            dist = max(hx / tan_h, hy / tan_v) + hz
+        else:
+            dist = v.distance * self.object_radius
+        look = f.p_wo + f.R_wo @ f.centre
+        pos = look + dist * (f.R_wo @ back)
+        return pos, -(f.R_wo @ back), f.R_wo @ up, dist
 
     def render(self, grasp: GraspInput, *, success: bool | None = None,
                contact_points: Any = None, contact_normals: Any = None) -> np.ndarray:
-        """Render one grasp.
+        """Render one grasp at its stored configuration (as a trial places it).
 
         Args:
             grasp: the grasp; its stored pose and ``qpos`` place hand and object.
@@ -255,6 +341,41 @@ class GraspRenderer:
         Raises:
             ShapeError: contacts of the wrong shape, or normals without points.
         """
+        s = self._scene
+        set_grasp_pose(s, grasp)
+        mujoco.mj_forward(s.model, s.data)
+        return self._draw(self.camera_frame(), success, contact_points, contact_normals, None)
+
+    def render_state(self, qpos: np.ndarray, frame: CameraFrame | None = None, *,
+                     success: bool | None = None, push: np.ndarray | None = None) -> np.ndarray:
+        """Render a simulated state of the scene (a trial's ``data.qpos``).
+
+        Args:
+            qpos: (nq,) the scene's generalized coordinates.
+            frame: the camera (from :meth:`camera_frame`; keep one for a whole replay so the
+                object's motion shows); default: framed on this state.
+        Raises:
+            ShapeError: ``qpos`` is not (nq,).
+            success: object tint, as in :meth:`render`.
+            push: (3,) the push force's direction in the world (hand) frame, drawn as a
+                magenta arrow leaving the object along it, or None.
+        Returns:
+            (H, W, 3) uint8 RGB image.
+        """
+        self._set_qpos(qpos)
+        return self._draw(self.camera_frame() if frame is None else frame, success, None, None, push)
+
+    def _set_qpos(self, qpos: np.ndarray) -> None:
+        s = self._scene
+        q = np.asarray(qpos, dtype=np.float64)
+        if q.shape != (s.model.nq,):
+            raise ShapeError(f"qpos must have shape ({s.model.nq},), got {q.shape}")
+        s.data.qpos[:] = q
+        mujoco.mj_forward(s.model, s.data)
+
+    def _draw(self, f: CameraFrame, success: bool | None, contact_points: Any,
+              contact_normals: Any, push: np.ndarray | None) -> np.ndarray:
+        """Render the current ``data`` (after ``mj_forward``) through camera ``f``."""
         if self._con is None:
             raise ConfigError("this GraspRenderer is closed")
         pts = _as_points("contact_points", contact_points)
@@ -264,31 +385,29 @@ class GraspRenderer:
                              f"got {None if pts is None else pts.shape}")
         s, v = self._scene, self.view
         m, d = s.model, s.data
-        set_grasp_pose(s, grasp)
-        mujoco.mj_forward(m, d)
-        p_wo = d.xpos[s.object_body].copy()  # object frame -> world (= hand frame)
+        p_wo = d.xpos[s.object_body].copy()  # object frame -> world (= hand frame), now
         R_wo = d.xmat[s.object_body].reshape(3, 3).copy()
-        pos, fwd, up = self._camera(p_wo, R_wo)
+        pos, fwd, up, dist = self._camera(f)
         # A free camera sets the frustum (near/far planes from the model's extent); the GL
         # cameras are then overwritten with the object-frame view.
         self._cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-        self._cam.lookat[:] = p_wo + R_wo @ self.object_centre
-        self._cam.distance = v.distance * self.object_radius
+        self._cam.lookat[:] = f.p_wo + f.R_wo @ f.centre
+        self._cam.distance = dist
         mujoco.mjv_updateScene(m, d, self._opt, None, self._cam, mujoco.mjtCatBit.mjCAT_ALL, self._scn)
-        near = max(1e-3, 0.05 * self.object_radius)
+        near = max(1e-3, 0.05 * f.radius)
         half_h = near * math.tan(math.radians(v.fovy) / 2)
         for c in self._scn.camera:
             c.pos[:] = pos
             c.forward[:] = fwd
             c.up[:] = up
             c.frustum_near = near
-            c.frustum_far = 100.0 * v.distance * self.object_radius
+            c.frustum_far = 100.0 * (dist + f.radius)
             c.frustum_center = 0.0
             c.frustum_width = half_h * v.width / v.height
             c.frustum_bottom = -half_h
             c.frustum_top = half_h
-        self._set_lights(pos, fwd, R_wo)
-        self._add_geom(lambda g: self._backdrop(g, pos, fwd, up))
+        self._set_lights(pos, fwd, f.R_wo)
+        self._add_geom(lambda g: self._backdrop(g, pos, fwd, up, dist + 3.0 * f.radius))
         tint = SUCCESS_RGBA if success is True else FAILURE_RGBA if success is False else UNKNOWN_RGBA
         for i in range(self._scn.ngeom):
             g = self._scn.geoms[i]
@@ -298,9 +417,10 @@ class GraspRenderer:
                 g.rgba[:] = tint
             elif v.hand_alpha < 1.0:
                 g.rgba[3] = g.rgba[3] * v.hand_alpha
+        # Markers scale with the framed view, so they stay visible however big the hand.
+        r = v.contact_radius or float(np.clip(0.025 * f.half_extent[:2].max(), 0.002, 0.01))
+        length = v.normal_length or float(np.clip(0.5 * self.object_radius, 0.015, 0.05))
         if pts is not None:
-            r = v.contact_radius or float(np.clip(0.05 * self.object_radius, 0.002, 0.006))
-            length = v.normal_length or float(np.clip(0.5 * self.object_radius, 0.015, 0.05))
             pw = p_wo + pts @ R_wo.T  # (C, 3) world
             nw = None if nrm is None else nrm @ R_wo.T
             for k in range(len(pw)):
@@ -309,6 +429,14 @@ class GraspRenderer:
                     np.eye(3).reshape(-1), np.array(CONTACT_RGBA, dtype=np.float32)))
                 if nw is not None:
                     self._add_geom(lambda g, k=k: self._arrow(g, pw[k], pw[k] + length * nw[k], 0.3 * r))
+        if push is not None:
+            u = np.asarray(push, dtype=np.float64)
+            u = u / max(float(np.linalg.norm(u)), 1e-12)
+            com = d.xipos[s.object_body].copy()
+            # From just outside the object along the push, a third of the view long.
+            a = com + 0.6 * self.object_radius * u
+            b = a + 0.35 * float(f.half_extent[:2].max()) * u
+            self._add_geom(lambda g: self._arrow(g, a, b, 1.5 * r, PUSH_RGBA))
         self._gl.make_current()
         mujoco.mjr_render(self._rect, self._scn, self._con)
         rgb = np.empty((v.height, v.width, 3), dtype=np.uint8)
@@ -334,11 +462,12 @@ class GraspRenderer:
             light.castshadow = 0
             light.attenuation[:] = (1.0, 0.0, 0.0)
 
-    def _backdrop(self, g: Any, cam_pos: np.ndarray, fwd: np.ndarray, up: np.ndarray) -> None:
-        """A flat, unlit box behind the object facing the camera, filling the view (MuJoCo
-        clears to black, and depth cannot tell the background where geoms are transparent)."""
+    def _backdrop(self, g: Any, cam_pos: np.ndarray, fwd: np.ndarray, up: np.ndarray,
+                  dist: float) -> None:
+        """A flat, unlit box ``dist`` [m] in front of the camera, behind hand and object,
+        filling the view (MuJoCo clears to black, and depth cannot tell the background where
+        geoms are transparent)."""
         v = self.view
-        dist = 3.0 * v.distance * self.object_radius  # from the camera, well behind the object
         half_h = 1.2 * dist * math.tan(math.radians(v.fovy) / 2)
         half_w = half_h * v.width / v.height
         right = np.cross(fwd, up)
@@ -352,9 +481,10 @@ class GraspRenderer:
         g.reflectance = 0.0
 
     @staticmethod
-    def _arrow(g: Any, a: np.ndarray, b: np.ndarray, width: float) -> None:
+    def _arrow(g: Any, a: np.ndarray, b: np.ndarray, width: float,
+               rgba: tuple[float, ...] = NORMAL_RGBA) -> None:
         mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3),
-                            np.eye(3).reshape(-1), np.array(NORMAL_RGBA, dtype=np.float32))
+                            np.eye(3).reshape(-1), np.array(rgba, dtype=np.float32))
         mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_ARROW, width, a, b)
 
     def _add_geom(self, init: Any) -> None:
@@ -382,396 +512,7 @@ def render_grasp(scene: GraspScene, grasp: GraspInput, *, success: bool | None,
                         contact_normals=contact_normals)
 
 
-# ------------------------------------------------------------------------------- grids
-def _font(size: int) -> Any:
-    from PIL import ImageFont
-
-    try:
-        return ImageFont.load_default(size=size)
-    except TypeError:  # Pillow < 10.1 has one bitmap size
-        return ImageFont.load_default()
-
-
-def grasp_grid(images: Sequence[np.ndarray], labels: Sequence[str] | None = None,
-               ncols: int = 4, *, label_height: int = 18, pad: int = 2) -> np.ndarray:
-    """Tile equally sized images into a grid, each with its label on a strip above it.
-
-    Args:
-        images: N images, each (H, W, 3) uint8.
-        labels: N strings (or None for no label strips).
-        ncols: columns (>= 1); the last row is padded with the grid's grey.
-        label_height: height of a label strip [px].
-        pad: grey border around each tile [px].
-    Returns:
-        (rows * (H + label_height + 2 pad), ncols * (W + 2 pad), 3) uint8, rows = ceil(N / ncols).
-    Raises:
-        ShapeError: no images, images of different shapes, or a label count other than N.
-    """
-    from PIL import Image, ImageDraw
-
-    if ncols < 1:
-        raise ConfigError(f"ncols must be >= 1, got {ncols}")
-    if len(images) == 0:
-        raise ShapeError("grasp_grid needs at least one image, got 0")
-    arrs = [np.asarray(a) for a in images]
-    shape = arrs[0].shape
-    for i, a in enumerate(arrs):
-        if a.shape != shape or a.ndim != 3 or a.shape[2] != 3 or a.dtype != np.uint8:
-            raise ShapeError(f"image {i} is {a.shape} {a.dtype}; every image must be "
-                             f"(H, W, 3) uint8 like image 0 {shape}")
-    if labels is not None and len(labels) != len(arrs):
-        raise ShapeError(f"{len(labels)} labels for {len(arrs)} images")
-    H, W = shape[0], shape[1]
-    lh = label_height if labels is not None else 0
-    th, tw = H + lh + 2 * pad, W + 2 * pad
-    nrows = math.ceil(len(arrs) / ncols)
-    canvas = Image.new("RGB", (ncols * tw, nrows * th), _GRID_RGB)
-    draw = ImageDraw.Draw(canvas)
-    font = _font(max(8, lh - 6)) if lh else None
-    for i, a in enumerate(arrs):
-        r, c = divmod(i, ncols)
-        x, y = c * tw + pad, r * th + pad
-        canvas.paste(Image.fromarray(a), (x, y + lh))
-        if labels is not None:
-            draw.text((x + 2, y + 2), str(labels[i]), fill=(0, 0, 0), font=font)
-    return np.asarray(canvas, dtype=np.uint8)
-
-
-def write_png(path: str | Path, image: np.ndarray) -> Path:
-    """Write an (H, W, 3) uint8 image as PNG, atomically."""
-    import io
-
-    from PIL import Image
-
-    a = np.asarray(image)
-    if a.ndim != 3 or a.shape[2] != 3 or a.dtype != np.uint8:
-        raise ShapeError(f"image must be (H, W, 3) uint8, got {a.shape} {a.dtype}")
-    buf = io.BytesIO()
-    Image.fromarray(a).save(buf, format="PNG")
-    atomic_write_bytes(path, buf.getvalue())
-    return Path(path)
-
-
-def write_grasp_grid(path: str | Path, scene: GraspScene, grasps: Sequence[GraspInput], *,
-                     success: Sequence[bool | None] | None = None,
-                     contact_points: Any = None, contact_normals: Any = None,
-                     labels: Sequence[str] | None = None, ncols: int = 4,
-                     view: ViewCfg | None = None) -> Path:
-    """Render grasps of one object (one scene) and write them as one PNG grid.
-
-    Args:
-        path: the ``.png`` to write (atomically).
-        scene: the test scene of the grasps' run.
-        grasps: N grasps.
-        success: N outcomes (None entries: unknown), or None for all unknown.
-        contact_points: (N, C, 3) float, object frame [m], or None.
-        contact_normals: (N, C, 3) float, object frame, or None.
-        labels: N tile labels; default ``"#<grasp_id> ok|fail"``.
-        ncols: grid columns.
-        view: camera settings (default :class:`ViewCfg`).
-    Returns:
-        ``path``.
-    """
-    n = len(grasps)
-    outcome: list[bool | None] = [None] * n if success is None else list(success)
-    if len(outcome) != n:
-        raise ShapeError(f"{len(outcome)} success values for {n} grasps")
-    cps = None if contact_points is None else np.asarray(contact_points, dtype=np.float64)
-    cns = None if contact_normals is None else np.asarray(contact_normals, dtype=np.float64)
-    for name, a in (("contact_points", cps), ("contact_normals", cns)):
-        if a is not None and (a.ndim != 3 or a.shape[0] != n or a.shape[2] != 3):
-            raise ShapeError(f"{name} must have shape (N={n}, C, 3), got {a.shape}")
-    if labels is None:
-        word = {True: "ok", False: "fail", None: "?"}
-        labels = [f"#{g.grasp_id} {word[s]}" for g, s in zip(grasps, outcome, strict=True)]
-    images = []
-    with GraspRenderer(scene, view) as r:
-        for i, g in enumerate(grasps):
-            images.append(r.render(g, success=outcome[i],
-                                   contact_points=None if cps is None else cps[i],
-                                   contact_normals=None if cns is None else cns[i]))
-    return write_png(path, grasp_grid(images, labels, ncols))
-
-
-# ------------------------------------------------------------------------------- plots
-def _mpl() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _savefig(fig: Any, path: str | Path) -> Path:
-    plt = _mpl()
-    try:
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, format="png", dpi=100)
-    finally:
-        plt.close(fig)
-    return Path(path)
-
-
-def read_history(path: str | os.PathLike) -> dict[str, np.ndarray]:
-    """Read a synthesis history CSV into columns (float arrays), checking the header.
-
-    Raises:
-        ShapeError: a column of :data:`HISTORY_COLUMNS` is missing or a value is not a number.
-    """
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-        header = rows[0].keys() if rows else []
-    missing = [c for c in HISTORY_COLUMNS if c not in header]
-    if missing:
-        raise ShapeError(f"{path}: history lacks the columns {missing}; it has {list(header)}")
-    try:
-        return {c: np.array([float(r[c]) for r in rows]) for c in HISTORY_COLUMNS + TERM_COLUMNS
-                if c in header}
-    except (TypeError, ValueError) as exc:
-        raise ShapeError(f"{path}: a history value is not a number: {exc}") from exc
-
-
-def _history_columns(src: Any) -> dict[str, np.ndarray]:
-    if isinstance(src, str | os.PathLike):
-        return read_history(src)
-    cols = {c: np.asarray(src[c], dtype=np.float64).reshape(-1) for c in TERM_COLUMNS if c in src}
-    for c in HISTORY_COLUMNS:
-        if c not in src:
-            raise ShapeError(f"history columns lack {c!r}; they have {sorted(src)}")
-        cols[c] = np.asarray(src[c], dtype=np.float64).reshape(-1)
-    n = len(cols["step"])
-    bad = {c: len(a) for c, a in cols.items() if len(a) != n}
-    if bad:
-        raise ShapeError(f"history columns differ in length from step ({n}): {bad}")
-    return cols
-
-
-def plot_energy_history(histories: Any, path: str | Path, *, title: str | None = None) -> Path:
-    """Plot synthesis histories over optimisation steps into a PNG (five panels).
-
-    Panels: energy (mean and min over the batch, log scale when all > 0); Metropolis
-    acceptance rate; resets (cumulative sum of the per-step counts); temperature; step size
-    (log scales when positive).
-
-    Args:
-        histories: one history or a sequence of them, each a CSV path
-            (``RUN/history/batch_KKKK.csv``) or a mapping of equal-length columns
-            :data:`HISTORY_COLUMNS`; several are overlaid and labelled (file stem or index).
-        path: the ``.png`` to write (atomically).
-        title: figure title.
-    Returns:
-        ``path``.
-    Raises:
-        ShapeError: a history lacks a column, or its columns differ in length.
-    """
-    if isinstance(histories, str | os.PathLike | Mapping):
-        histories = [histories]
-    if len(histories) == 0:
-        raise ShapeError("plot_energy_history needs at least one history, got 0")
-    series = []
-    for i, h in enumerate(histories):
-        label = Path(h).stem if isinstance(h, str | os.PathLike) else f"batch {i}"
-        series.append((label, _history_columns(h)))
-    plt = _mpl()
-    fig, axes = plt.subplots(2, 3, figsize=(13, 6.5), sharex=True)
-    ax_e, ax_a, ax_r, ax_t, ax_s, ax_x = axes.ravel()
-    terms = [k for k in TERM_COLUMNS if all(k in c and np.isfinite(c[k]).any() for _, c in series)]
-    if not terms:
-        ax_x.set_axis_off()
-    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    multi = len(series) > 1
-    for k, (label, c) in enumerate(series):
-        col = colours[k % len(colours)]
-        tag = f"{label} " if multi else ""
-        ax_e.plot(c["step"], c["energy_mean"], color=col, label=f"{tag}mean")
-        ax_e.plot(c["step"], c["energy_min"], color=col, ls="--", label=f"{tag}min")
-        ax_a.plot(c["step"], c["acceptance"], color=col, label=label)
-        ax_r.plot(c["step"], np.cumsum(c["resets"]), color=col, label=label)
-        ax_t.plot(c["step"], c["temperature"], color=col, label=label)
-        ax_s.plot(c["step"], c["step_size"], color=col, label=label)
-        for j, key in enumerate(terms):
-            ax_x.plot(c["step"], c[key], color=colours[j % len(colours)], ls="-" if k == 0 else ":",
-                      label=key.removeprefix("median_") if k == 0 else None)
-    if terms:
-        ax_x.set_title("energy terms (batch median, unweighted)")
-        ax_x.set_yscale("symlog", linthresh=1e-4)
-        ax_x.legend(fontsize=7)
-        ax_x.set_xlabel("step")
-        ax_x.grid(alpha=0.3)
-    energies = np.concatenate([np.r_[c["energy_mean"], c["energy_min"]] for _, c in series])
-    if np.all(energies > 0):
-        ax_e.set_yscale("log")
-    for ax, key in ((ax_t, "temperature"), (ax_s, "step_size")):
-        if all(np.all(c[key] > 0) for _, c in series):
-            ax.set_yscale("log")
-    ax_e.set_title("energy (solid: batch mean, dashed: batch min)")
-    ax_e.legend(fontsize=7)
-    ax_a.set_title("Metropolis acceptance rate")
-    ax_a.set_ylim(-0.02, 1.02)
-    ax_r.set_title("resets (cumulative)")
-    ax_t.set_title("temperature")
-    ax_s.set_title("step size")
-    if multi:
-        ax_a.legend(fontsize=7)
-    for ax in (ax_t, ax_s, ax_r):
-        ax.set_xlabel("step")
-        ax.xaxis.set_tick_params(labelbottom=True)
-    for ax in (ax_e, ax_a, ax_r, ax_t, ax_s):
-        ax.grid(alpha=0.3)
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    return _savefig(fig, path)
-
-
-def plot_success_per_hand(metrics: Mapping[str, Mapping[str, Any]], path: str | Path, *,
-                          title: str | None = None) -> Path:
-    """Bar chart of success rate and UGR per hand, one bar group per protocol.
-
-    Args:
-        metrics: ``{protocol: summary}`` where each summary is shaped like
-            :func:`~graspsmith.rigid.evaluate.metrics.summarize` output (its ``per_hand``
-            maps hand -> block with ``success_rate`` and ``ugr``, either may be None).
-        path: the ``.png`` to write (atomically).
-        title: figure title.
-    Returns:
-        ``path``.
-    Raises:
-        ShapeError: no protocols, or a summary without ``per_hand``.
-    """
-    if not metrics:
-        raise ShapeError("plot_success_per_hand needs at least one protocol's summary, got none")
-    for proto, summary in metrics.items():
-        if "per_hand" not in summary:
-            raise ShapeError(f"summary of protocol {proto!r} has no 'per_hand'; keys: {sorted(summary)}")
-    protocols = list(metrics)
-    hands = sorted({h for s in metrics.values() for h in s["per_hand"]})
-    plt = _mpl()
-    fig, axes = plt.subplots(1, 2, figsize=(max(6.0, 1.2 * len(hands) * len(protocols) + 3), 4),
-                             sharey=True)
-    width = 0.8 / len(protocols)
-    x = np.arange(len(hands))
-    for ax, key, name in ((axes[0], "success_rate", "success rate"), (axes[1], "ugr", "UGR")):
-        for k, proto in enumerate(protocols):
-            per = metrics[proto]["per_hand"]
-            vals = [per.get(h, {}).get(key) for h in hands]
-            ys = np.array([np.nan if v is None else float(v) for v in vals])
-            bars = ax.bar(x + (k - (len(protocols) - 1) / 2) * width, np.nan_to_num(ys), width,
-                          label=proto)
-            for b, y in zip(bars, ys, strict=True):
-                ax.annotate("n/a" if np.isnan(y) else f"{y:.2f}",
-                            (b.get_x() + b.get_width() / 2, 0 if np.isnan(y) else y),
-                            ha="center", va="bottom", fontsize=7)
-        ax.set_xticks(x, hands, rotation=30 if len(hands) > 4 else 0)
-        ax.set_ylim(0, 1.05)
-        ax.set_title(name)
-        ax.grid(axis="y", alpha=0.3)
-    axes[0].set_ylabel("fraction of generated grasps")
-    axes[0].legend(title="protocol", fontsize=8)
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    return _savefig(fig, path)
-
-
-# -------------------------------------------------------------------------------- HTML
-@dataclass(frozen=True)
-class ReportSection:
-    """One section of the HTML index.
-
-    Attributes:
-        title: heading.
-        images: image paths, relative to the report directory (or absolute inside it).
-        text: a paragraph below the heading (plain text, escaped).
-        table: optional metrics table, ``{row name: {column: value}}``; floats are shown
-            with 3 decimals, None as an en dash.
-    """
-
-    title: str
-    images: tuple[str, ...] = ()
-    text: str = ""
-    table: Mapping[str, Mapping[str, Any]] | None = None
-
-
-def headline_table(metrics: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
-    """Headline rows ``"protocol / hand"`` -> grasps, success rate, UGR, D [mm] from
-    ``{protocol: summarize(...) output}`` (the overall block as hand ``all``)."""
-    rows: dict[str, dict[str, Any]] = {}
-    for proto, s in metrics.items():
-        blocks = {"all": s.get("overall", {}), **s.get("per_hand", {})}
-        for hand, b in blocks.items():
-            rows[f"{proto} / {hand}"] = {"grasps": b.get("n_grasps"), "success rate": b.get("success_rate"),
-                                         "UGR": b.get("ugr"), "D [mm]": b.get("penetration_mm")}
-    return rows
-
-
-def _cell(v: Any) -> str:
-    if v is None or (isinstance(v, float) and math.isnan(v)):
-        return "&ndash;"
-    if isinstance(v, float | np.floating):
-        return f"{float(v):.3f}"
-    return html.escape(str(v))
-
-
-_CSS = """body{font-family:sans-serif;margin:1.5em;color:#222;max-width:1200px}
-h1{font-size:1.5em}h2{font-size:1.2em;margin-top:1.5em;border-bottom:1px solid #ccc}
-table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #bbb;padding:.2em .6em;
-text-align:right}th:first-child,td:first-child{text-align:left}img{max-width:100%;
-margin:.3em 0;border:1px solid #ddd;display:block}"""
-
-
-def write_index_html(report_dir: str | Path, sections: Sequence[ReportSection], *,
-                     title: str = "graspsmith report") -> Path:
-    """Write ``report_dir/index.html``: one section per entry, images linked relatively.
-
-    Args:
-        report_dir: the report folder; every image must lie inside it.
-        sections: the sections, in order.
-        title: page title.
-    Returns:
-        The written ``index.html``.
-    Raises:
-        ConfigError: an image outside ``report_dir``.
-        AssetNotFoundError: an image that does not exist.
-    """
-    from graspsmith.errors import AssetNotFoundError
-
-    root = Path(report_dir).resolve()
-    parts = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
-             f"<title>{html.escape(title)}</title><style>{_CSS}</style></head><body>",
-             f"<h1>{html.escape(title)}</h1>"]
-    for sec in sections:
-        parts.append(f"<h2>{html.escape(sec.title)}</h2>")
-        if sec.text:
-            parts.append(f"<p>{html.escape(sec.text)}</p>")
-        if sec.table:
-            cols: list[str] = []
-            for row in sec.table.values():
-                cols += [c for c in row if c not in cols]
-            parts.append("<table><tr><th></th>" + "".join(f"<th>{html.escape(c)}</th>" for c in cols) + "</tr>")
-            for name, row in sec.table.items():
-                parts.append(f"<tr><td>{html.escape(name)}</td>"
-                             + "".join(f"<td>{_cell(row.get(c))}</td>" for c in cols) + "</tr>")
-            parts.append("</table>")
-        for img in sec.images:
-            p = Path(img)
-            full = (p if p.is_absolute() else root / p).resolve()
-            if not full.is_relative_to(root):
-                raise ConfigError(f"image {img} lies outside the report directory {root}")
-            if not full.is_file():
-                raise AssetNotFoundError(f"image {full} does not exist")
-            rel = full.relative_to(root).as_posix()
-            parts.append(f'<img src="{html.escape(rel)}" alt="{html.escape(rel)}">')
-    parts.append("</body></html>\n")
-    out = root / "index.html"
-    atomic_write_bytes(out, "\n".join(parts).encode())
-    return out
-
-
 __all__ = [
-    "BACKGROUND_RGB", "CONTACT_RGBA", "EGL_PACKAGES", "FAILURE_RGBA", "HISTORY_COLUMNS", "NORMAL_RGBA",
-    "SUCCESS_RGBA", "UNKNOWN_RGBA", "GraspRenderer", "ReportSection", "ViewCfg", "gl_backend",
-    "grasp_grid", "headline_table", "plot_energy_history", "plot_success_per_hand",
-    "read_history", "render_grasp", "write_grasp_grid", "write_index_html", "write_png",
+    "BACKGROUND_RGB", "CONTACT_RGBA", "EGL_PACKAGES", "FAILURE_RGBA", "NORMAL_RGBA", "SUCCESS_RGBA",
+    "PUSH_RGBA", "UNKNOWN_RGBA", "CameraFrame", "GraspRenderer", "ViewCfg", "gl_backend", "render_grasp",
 ]

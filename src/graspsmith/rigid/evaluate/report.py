@@ -32,15 +32,10 @@ def write_pictures(report) -> list[Path]:
     """
     from graspsmith.objects import load_object
     from graspsmith.rigid.evaluate.evaluate_cfg import ProtocolCfg, ServoCfg, servo_for
+    from graspsmith.rigid.evaluate.grid import write_grasp_grid
+    from graspsmith.rigid.evaluate.html_index import ReportSection, headline_table, write_index_html
     from graspsmith.rigid.evaluate.object_collision import convex_decomposition
-    from graspsmith.rigid.evaluate.render import (
-        ReportSection,
-        headline_table,
-        plot_energy_history,
-        plot_success_per_hand,
-        write_grasp_grid,
-        write_index_html,
-    )
+    from graspsmith.rigid.evaluate.plots import plot_energy_history, plot_success_per_hand
     from graspsmith.rigid.evaluate.runner import _object_spec, grasp_inputs, load_run
     from graspsmith.rigid.evaluate.scene import build_scene
 

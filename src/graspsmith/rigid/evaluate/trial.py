@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import mujoco
@@ -20,6 +21,11 @@ REASONS = ("ok", "never in contact", "initial penetration too deep", "slipped", 
 
 #: Displacement is checked every this many seconds during a push.
 CHECK_EVERY = 0.02
+
+#: Called after every simulation step with the stage's name ("approach", "close",
+#: "squeeze", "push +x", ...); it may read ``scene.data`` but must not change it (the
+#: viewer, :mod:`~graspsmith.rigid.evaluate.view`, records or shows frames with it).
+StepObserver = Callable[[str], None]
 
 
 @dataclass
@@ -106,7 +112,7 @@ def _hold(scene: GraspScene, pose: np.ndarray) -> None:
 
 
 def _run_stage(scene: GraspScene, start: np.ndarray, end: np.ndarray, duration: float,
-               hold: np.ndarray | None) -> bool:
+               hold: np.ndarray | None, observe: StepObserver | None = None, stage: str = "") -> bool:
     """Interpolate the servo targets from ``start`` to ``end`` over ``duration`` [s]; returns
     False when the simulation diverges."""
     m, d = scene.model, scene.data
@@ -117,6 +123,8 @@ def _run_stage(scene: GraspScene, start: np.ndarray, end: np.ndarray, duration: 
         if hold is not None:
             _hold(scene, hold)
         mujoco.mj_step(m, d)
+        if observe is not None:
+            observe(stage)
         if not np.isfinite(d.qacc).all():
             return False
     if hold is not None:
@@ -133,7 +141,8 @@ def _angle(q0: np.ndarray, q1: np.ndarray) -> float:
     return 2.0 * math.acos(min(1.0, float(c)))
 
 
-def _grasp_into(scene: GraspScene, g: GraspInput, proto: ProtocolCfg) -> tuple[bool, float]:
+def _grasp_into(scene: GraspScene, g: GraspInput, proto: ProtocolCfg,
+                observe: StepObserver | None = None) -> tuple[bool, float]:
     """Reset, then run the stages up to the squeezed state. Returns (stable, initial
     penetration [m] at the first simulated pose)."""
     m, d = scene.model, scene.data
@@ -147,15 +156,21 @@ def _grasp_into(scene: GraspScene, g: GraspInput, proto: ProtocolCfg) -> tuple[b
     ok = True
     if proto.use_pregrasp and g.pregrasp_qpos is not None:
         d.ctrl[:] = g.pregrasp
-        ok = _run_stage(scene, g.pregrasp, g.grasp, proto.approach_time, hold)
+        ok = _run_stage(scene, g.pregrasp, g.grasp, proto.approach_time, hold, observe, "approach")
     d.ctrl[:] = g.grasp
-    ok = ok and _run_stage(scene, g.grasp, g.grasp, proto.close_time, hold)
-    ok = ok and _run_stage(scene, g.grasp, squeeze, proto.squeeze_time, hold)
+    ok = ok and _run_stage(scene, g.grasp, g.grasp, proto.close_time, hold, observe, "close")
+    ok = ok and _run_stage(scene, g.grasp, squeeze, proto.squeeze_time, hold, observe, "squeeze")
     return ok and not _diverged(d), pen
 
 
-def run_trial(scene: GraspScene, g: GraspInput, proto: ProtocolCfg) -> TrialResult:
-    """Run one grasp under ``proto`` in ``scene`` (built for this protocol)."""
+def run_trial(scene: GraspScene, g: GraspInput, proto: ProtocolCfg,
+              observe: StepObserver | None = None) -> TrialResult:
+    """Run one grasp under ``proto`` in ``scene`` (built for this protocol).
+
+    Args:
+        observe: called after every simulation step (:data:`StepObserver`); it does not
+            change the outcome.
+    """
     m, d = scene.model, scene.data
     held = np.zeros(6, dtype=bool)
     disp = np.full(6, np.nan)
@@ -180,7 +195,7 @@ def run_trial(scene: GraspScene, g: GraspInput, proto: ProtocolCfg) -> TrialResu
     unstable = False
     for k in range(6):
         if k == 0 or proto.regrasp_per_direction:
-            stable, pen = _grasp_into(scene, g, proto)
+            stable, pen = _grasp_into(scene, g, proto, observe)
             if k == 0:
                 pen0 = pen
                 if pen > proto.max_initial_penetration:
@@ -209,6 +224,8 @@ def run_trial(scene: GraspScene, g: GraspInput, proto: ProtocolCfg) -> TrialResu
         for i in range(n_push):
             d.xfrc_applied[ob, :3] = f_hand
             mujoco.mj_step(m, d)
+            if observe is not None:
+                observe(f"push {DIRECTIONS[k]}")
             if (i + 1) % check == 0 or i == n_push - 1:
                 if _diverged(d):
                     unstable = True
@@ -228,4 +245,5 @@ def run_trial(scene: GraspScene, g: GraspInput, proto: ProtocolCfg) -> TrialResu
     return result("ok" if held.all() else "slipped", pen0, nc, nl)
 
 
-__all__ = ["DIRECTIONS", "REASONS", "GraspInput", "TrialResult", "run_trial", "set_grasp_pose"]
+__all__ = ["DIRECTIONS", "REASONS", "GraspInput", "StepObserver", "TrialResult", "run_trial",
+           "set_grasp_pose"]
