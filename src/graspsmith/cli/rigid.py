@@ -53,10 +53,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--no-progress", action="store_true", help="no progress bar")
     g.set_defaults(func=_generate)
 
-    from graspsmith.cli import rigid_dataset, rigid_evaluate
+    from graspsmith.cli import rigid_dataset, rigid_evaluate, rigid_view
 
     rigid_evaluate.register(rsub)
     rigid_dataset.register(rsub)
+    rigid_view.register(rsub)
 
 
 def _workers(value: str) -> int:
