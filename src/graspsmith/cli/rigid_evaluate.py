@@ -20,7 +20,7 @@ def register(rsub: argparse._SubParsersAction) -> None:
     e.add_argument("--protocols", default="graspqp,dexgraspbench",
                    help="comma-separated protocols: graspqp, dexgraspbench (default both)")
     e.add_argument("--force", type=float, default=None,
-                   help="graspqp protocol push [N] (default 3; the review cites 5)")
+                   help="graspqp protocol push [N] (default 3, GraspQP's evaluation; docs/metrics.md)")
     e.add_argument("--friction", type=float, default=None, help="override the protocols' friction")
     e.add_argument("--squeeze-scale", type=float, default=None,
                    help="multiply the stored squeeze (0: hold at the grasp; default 1)")
