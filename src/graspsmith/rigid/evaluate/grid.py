@@ -34,7 +34,8 @@ def grasp_grid(images: Sequence[np.ndarray], labels: Sequence[str] | None = None
 
     Args:
         images: N images, each (H, W, 3) uint8.
-        labels: N strings (or None for no label strips).
+        labels: N strings (or None for no label strips); a ``\n`` starts a second line (the
+            font shrinks to fit the strip).
         ncols: columns (>= 1); the last row is padded with the grid's grey.
         label_height: height of a label strip [px].
         pad: grey border around each tile [px].
@@ -63,7 +64,8 @@ def grasp_grid(images: Sequence[np.ndarray], labels: Sequence[str] | None = None
     nrows = math.ceil(len(arrs) / ncols)
     canvas = Image.new("RGB", (ncols * tw, nrows * th), GRID_RGB)
     draw = ImageDraw.Draw(canvas)
-    font = _font(max(8, lh - 6)) if lh else None
+    lines = max((str(t).count("\n") + 1 for t in labels), default=1) if labels is not None else 1
+    font = _font(max(8, (lh - 4) // lines - 2)) if lh else None
     for i, a in enumerate(arrs):
         r, c = divmod(i, ncols)
         x, y = c * tw + pad, r * th + pad
@@ -92,7 +94,7 @@ def write_grasp_grid(path: str | Path, scene: GraspScene, grasps: Sequence[Grasp
                      success: Sequence[bool | None] | None = None,
                      contact_points: Any = None, contact_normals: Any = None,
                      labels: Sequence[str] | None = None, ncols: int = 4,
-                     view: ViewCfg | None = None) -> Path:
+                     view: ViewCfg | None = None, label_height: int = 18) -> Path:
     """Render grasps of one object (one scene) and write them as one PNG grid.
 
     Args:
@@ -105,6 +107,7 @@ def write_grasp_grid(path: str | Path, scene: GraspScene, grasps: Sequence[Grasp
         labels: N tile labels; default ``"#<grasp_id> ok|fail"``.
         ncols: grid columns.
         view: camera settings (default :class:`ViewCfg`).
+        label_height: height of each label strip [px] (about 14 px per line of text).
     Returns:
         ``path``.
     """
@@ -126,7 +129,7 @@ def write_grasp_grid(path: str | Path, scene: GraspScene, grasps: Sequence[Grasp
             images.append(r.render(g, success=outcome[i],
                                    contact_points=None if cps is None else cps[i],
                                    contact_normals=None if cns is None else cns[i]))
-    return write_png(path, grasp_grid(images, labels, ncols))
+    return write_png(path, grasp_grid(images, labels, ncols, label_height=label_height))
 
 
 __all__ = ["GRID_RGB", "grasp_grid", "write_grasp_grid", "write_png"]

@@ -31,6 +31,7 @@ import numpy as np
 
 from graspsmith.data.atomic import atomic_path, atomic_write_bytes
 from graspsmith.errors import ConfigError, DependencyMissingError
+from graspsmith.rigid.evaluate import trial
 from graspsmith.rigid.evaluate.evaluate_cfg import PROTOCOLS, EvaluateCfg, ProtocolCfg, servo_for
 from graspsmith.rigid.evaluate.render import GraspRenderer, ViewCfg
 from graspsmith.rigid.evaluate.scene import GraspScene
@@ -39,9 +40,8 @@ from graspsmith.rigid.evaluate.trial import DIRECTIONS, GraspInput, TrialResult,
 #: Output file types of :func:`write_replay`.
 FORMATS = (".gif", ".mp4", ".png")
 
-#: Push directions in the object frame (as the trial's).
-_UNIT = dict(zip(DIRECTIONS, np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]],
-                                      dtype=np.float64), strict=True))
+#: Push directions in the object frame: the trial's own.
+_UNIT = dict(zip(DIRECTIONS, trial._UNIT, strict=True))
 
 
 @dataclass(frozen=True)
@@ -163,13 +163,14 @@ def record_replay(run_dir: str | Path, grasp_index: int = 0, cfg: ReplayCfg | No
     m, d = scene.model, scene.data
     every = max(1, round(1.0 / (cfg.fps * m.opt.timestep)))
     states: list[tuple[str, np.ndarray]] = [("start", _start_qpos(scene, g, proto))]
-    count = {"n": 0, "stage": ""}
+    n_in_stage, current = 0, ""
 
     def observe(stage: str) -> None:
-        new = stage != count["stage"]
-        count["n"] = 0 if new else count["n"] + 1
-        count["stage"] = stage
-        if new or count["n"] % every == every - 1:
+        nonlocal n_in_stage, current
+        new = stage != current
+        n_in_stage = 0 if new else n_in_stage + 1
+        current = stage
+        if new or n_in_stage % every == every - 1:
             states.append((stage, d.qpos.copy()))
 
     old = mujoco.get_mju_user_warning()
