@@ -9,10 +9,10 @@ Python version story (3.11) holds in pyproject.toml, install.sh and the README.
 from __future__ import annotations
 
 import re
-import tomllib
 from pathlib import Path
 
 import pytest
+import tomllib
 from packaging.requirements import Requirement
 from packaging.specifiers import SpecifierSet
 from packaging.utils import canonicalize_name
