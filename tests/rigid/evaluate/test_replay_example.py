@@ -16,7 +16,7 @@ def test_example_imports_only_mujoco_numpy_h5py():
     mods = {n.names[0].name.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.Import)}
     mods |= {n.module.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
     assert mods - {"__future__", "argparse", "json", "re", "pathlib"} == {"h5py", "mujoco", "numpy"}
-    assert "convex hull" in ast.get_docstring(tree)
+    assert "convex hull" in " ".join(ast.get_docstring(tree).replace("*", "").split())
 
 
 def test_example_replays_stages_and_a_push(tiny_run):
