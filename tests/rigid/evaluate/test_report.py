@@ -45,7 +45,7 @@ def test_report_pictures_on_a_tiny_run(tiny_run, tmp_path, capsys):
     assert len(grids) == 1
     with Image.open(grids[0]) as im:
         a = np.asarray(im.convert("RGB"))
-    # three 320 x 240 tiles in one row, each under a 30 px two-line label strip
-    assert a.shape == (240 + 30 + 4, 3 * (320 + 4), 3)
+    # three 320 x 240 tiles in a row of four cells, each under a 30 px two-line label strip
+    assert a.shape == (240 + 30 + 4, 4 * (320 + 4), 3)
     label_strip = a[2:30, 2:322]
     assert (label_strip < 100).any(axis=2).mean() > 0.02  # text drawn in the strip
