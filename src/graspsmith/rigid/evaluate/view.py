@@ -221,7 +221,7 @@ def _draw_caption(img: np.ndarray, text: str) -> np.ndarray:
 
 def write_replay(path: str | Path, replay: Replay, fps: float = 20.0) -> Path:
     """Write a replay as ``.gif`` (animated, looping), ``.mp4`` (H.264 via ``ffmpeg``) or
-    ``.png`` (a sheet of the last frame of every stage), atomically.
+    ``.png`` (a sheet of the last frame of every stage, in time order), atomically.
 
     Args:
         fps: playback frames per second (GIF and MP4).
@@ -242,10 +242,10 @@ def write_replay(path: str | Path, replay: Replay, fps: float = 20.0) -> Path:
     if suffix == ".png":
         from graspsmith.rigid.evaluate.grid import grasp_grid, write_png
 
-        last: dict[str, int] = {}
-        for i, s in enumerate(replay.stages):
-            last[s] = i
-        idx = sorted(last.values())
+        # the last frame of every stretch of one stage, in time order (a protocol that
+        # grasps anew per push repeats approach and squeeze before each)
+        idx = [i for i, st in enumerate(replay.stages)
+               if i + 1 == len(replay.stages) or replay.stages[i + 1] != st]
         return write_png(p, grasp_grid([replay.frames[i] for i in idx], None, ncols=min(4, len(idx))))
     if suffix == ".gif":
         ims = [Image.fromarray(f) for f in replay.frames]
