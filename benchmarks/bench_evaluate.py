@@ -22,6 +22,7 @@ from graspsmith.rigid.evaluate.object_collision import convex_decomposition
 from graspsmith.rigid.evaluate.runner import _object_spec, grasp_inputs, load_run
 from graspsmith.rigid.evaluate.scene import build_scene
 from graspsmith.rigid.evaluate.trial import run_trial
+from graspsmith.rigid.run_hand import run_hand_spec
 
 VARIANTS = {
     "default": {},
@@ -45,13 +46,14 @@ def main() -> None:
         gs = run.grasps
         obj = load_object(_object_spec(gs), scale=gs.object_scale)
         dec = convex_decomposition(obj.mesh)
-        inputs = grasp_inputs(gs)
+        spec = run_hand_spec(run.path, gs.hand_name)
+        inputs = grasp_inputs(gs, spec)
         for pname in protocols:
             for label, kw in VARIANTS.items():
                 if pname == "dexgraspbench" and "force" in kw:
                     continue  # its force is 10 x mass
                 proto = ProtocolCfg.named(pname, **kw)
-                scene = build_scene(run.hand_xml, gs.joint_names, dec, proto, servo_for(gs.hand_name))
+                scene = build_scene(run.hand_xml, gs.joint_names, dec, proto, servo_for(spec))
                 t0 = time.perf_counter()
                 res = [run_trial(scene, g, proto) for g in inputs]
                 dt = (time.perf_counter() - t0) / len(inputs)

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import torch
 
+from graspsmith.errors import ConfigError
 from graspsmith.hands import list_hands, load_hand
 from graspsmith.tensor_cfg import TensorCfg
 
@@ -162,20 +163,27 @@ def test_spheres_inside_links_and_pairs_valid(name):
 @pytest.mark.parametrize("name", ALL)
 def test_grasp_type_masks(name):
     hand = load_hand(name, F64)
-    power, prec, pinch = (hand.candidate_mask(t) for t in ("power", "precision", "pinch"))
-    assert power.all()
-    assert 0 < pinch.sum() <= prec.sum() < power.numel()
+    prec, pinch = (hand.grasp_mask(t).candidates for t in ("precision", "pinch"))
+    assert 0 < pinch.sum() <= prec.sum() < hand.n_candidates
     assert torch.all(pinch <= prec)
-    if name in list_hands():  # every finger of a packaged hand has contact links
-        assert not hand.frozen_joint_mask("power").any()
-    assert hand.frozen_joint_mask("pinch").shape == (hand.n_dof,)
+    if "power" in hand.spec.supported_grasp_types:
+        power = hand.grasp_mask("power")
+        assert power.candidates.all() and power.links == tuple(hand.spec.grasp_links("power"))
+        if name in list_hands():  # every finger of a packaged hand has contact links
+            assert not power.frozen_joints.any()
+    else:  # refused, with the one error type of grasp types
+        with pytest.raises(ConfigError, match="does not support 'power'"):
+            hand.grasp_mask("power")
+    assert hand.grasp_mask("pinch").frozen_joints.shape == (hand.n_dof,)
+    with pytest.raises(ConfigError, match="did you mean 'pinch'"):
+        hand.grasp_mask("pnch")
 
 
 def test_allegro_pinch_freezes_middle_and_ring():
     hand = load_hand("allegro")
-    frozen = {n for n, f in zip(hand.joint_names, hand.frozen_joint_mask("pinch").tolist(), strict=True) if f}
+    frozen = {n for n, f in zip(hand.joint_names, hand.grasp_mask("pinch").frozen_joints.tolist(), strict=True) if f}
     assert frozen == {"mfj0", "mfj1", "mfj2", "mfj3", "rfj0", "rfj1", "rfj2", "rfj3"}
-    frozen = {n for n, f in zip(hand.joint_names, hand.frozen_joint_mask("precision").tolist(), strict=True) if f}
+    frozen = {n for n, f in zip(hand.joint_names, hand.grasp_mask("precision").frozen_joints.tolist(), strict=True) if f}
     assert frozen == {"rfj0", "rfj1", "rfj2", "rfj3"}
 
 
@@ -188,7 +196,7 @@ def test_palm_frame_faces_the_closing_fingers(name):
     torch.testing.assert_close(up.norm(dim=-1), torch.ones(1, dtype=torch.float64))
     assert abs(float((approach * up).sum())) < 1e-9
     # half-closed, the fingertip candidates lie in front of the palm (+approach)
-    prec = hand.candidate_mask("precision")
+    prec = hand.grasp_mask("precision").candidates
     closed = hand.open_q + 0.6 * (hand.upper - hand.open_q)
     p_closed = hand.contact_candidates(hand.forward_kinematics(ZERO, EYE, closed[None]))[0][0, prec]
     assert float(((p_closed - origin[0]) @ approach[0]).mean()) > 0.0
@@ -196,7 +204,7 @@ def test_palm_frame_faces_the_closing_fingers(name):
 
 def test_user_hand_fingers_without_contacts_are_frozen():
     hand = load_hand(USER_YAML)
-    frozen = {n for n, f in zip(hand.joint_names, hand.frozen_joint_mask("power").tolist(), strict=True) if f}
+    frozen = {n for n, f in zip(hand.joint_names, hand.grasp_mask("power").frozen_joints.tolist(), strict=True) if f}
     assert frozen == {"ring_proximal_joint", "pinky_proximal_joint"}
     # the URDF mimic joints became couplings: 12 joints, 6 independent
     assert hand.mj_model.njnt == 12 and hand.n_dof == 6

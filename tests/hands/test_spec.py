@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from graspsmith.errors import AssetNotFoundError, HandModelError, UnknownHandError
+from graspsmith.errors import AssetNotFoundError, ConfigError, HandModelError, UnknownHandError
 from graspsmith.hands import HandSpec, list_hands, load_hand, load_hand_spec
 from graspsmith.hands.registry import SPEC_DIR
 
@@ -28,7 +28,9 @@ def test_unknown_hand_lists_names():
 def test_packaged_specs_validate(name):
     spec = load_hand_spec(SPEC_DIR / f"{name}.yaml")
     assert isinstance(spec, HandSpec) and spec.name == name
-    assert set(spec.grasp_links("pinch")) <= set(spec.grasp_links("precision")) <= set(spec.grasp_links("power"))
+    assert set(spec.grasp_links("pinch")) <= set(spec.grasp_links("precision")) <= {k for k, _ in spec.contact_links}
+    assert spec.servo is not None and spec.dof is not None  # bundled hands state both
+    assert spec.default_grasp_type == ("power" if name != "robotiq_2f85" else "precision")
 
 
 def _write(tmp_path: Path, data: dict, name: str = "hand.yaml") -> Path:
@@ -116,8 +118,10 @@ def test_user_mjcf_by_relative_path(tmp_path):
     assert hand.n_candidates == 16
     # no user couplings: the two outer knuckles stay independent here (2 DoF)
     assert hand.n_dof == 2
-    with pytest.raises(HandModelError, match="precision"):
-        hand.candidate_mask("precision")
+    # no grasp_types: power only (every contact link); other types are refused
+    assert hand.spec.supported_grasp_types == ("power",) and hand.grasp_mask("power").candidates.all()
+    with pytest.raises(ConfigError, match="does not support 'precision'"):
+        hand.grasp_mask("precision")
 
 
 def test_dorsal_cutoff_null_keeps_all_sides(tmp_path):

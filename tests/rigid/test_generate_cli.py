@@ -161,12 +161,55 @@ def test_parallel_workers_give_the_same_grasps(tmp_path, capsys):
 
 
 def test_workers_option_auto_and_validation(tmp_path, capsys):
-    from graspsmith.cli.rigid import _workers
+    from graspsmith.cli.inputs import workers_arg
 
-    assert _workers("auto") >= 1 and _workers("3") == 3
+    assert workers_arg("auto") >= 1 and workers_arg("3") == 3
     base = ["rigid", "generate", "--hand", "allegro", "--object", "primitive:sphere", "--steps", "1",
             "--num-grasps", "2", "--batch-size", "2", "--no-progress"]
     for bad in ("0", "two"):
         assert main([*base, "--workers", bad, "--out", str(tmp_path / bad)]) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and "--workers" in err and bad in err
+
+
+def test_default_grasp_type_is_the_specs_and_is_logged(tmp_path, capsys, caplog):
+    """The 2F-85's spec lists precision and pinch only: without --grasp-type it runs
+    precision (said in the log); power is refused up front in one line."""
+    base = ["rigid", "generate", "--hand", "robotiq_2f85", "--object", "primitive:box:x=0.05,y=0.04,z=0.06",
+            "--steps", "2", "--refine-steps", "0", "--num-grasps", "2", "--batch-size", "2", "--contacts", "4",
+            "--no-progress", "--workers", "1"]
+    assert main([*base, "--grasp-type", "power", "--out", str(tmp_path / "power")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "does not support 'power'" in err[0] and "precision, pinch" in err[0]
+    assert not (tmp_path / "power").exists()
+    assert main([*base, "--out", str(tmp_path / "default")]) == 0
+    capsys.readouterr()
+    assert "grasp type: precision (the default of hand robotiq_2f85" in caplog.text
+    with h5py.File(tmp_path / "default" / "grasps.h5") as f:
+        assert f.attrs["grasp_type"] == "precision"
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--hand", "alegro"], "did you mean 'allegro'"),
+        (["--object", "ycb:006_mustard_botle"], "did you mean 'ycb:006_mustard_bottle'"),
+        (["--object", "/nonexistent/mesh.obj"], "mesh file not found"),
+        (["--grasp-type", "precison"], "did you mean 'precision'"),
+        (["--out", "/proc/version/run"], "is a file"),
+    ],
+)
+def test_bad_inputs_fail_before_torch_loads(args, needle):
+    """Checked from the YAML and the file system alone: no torch, no MuJoCo, no bar."""
+    import subprocess
+    import sys
+
+    argv = {"--hand": "allegro", "--object": "ycb:006_mustard_bottle", "--out": "/tmp/never-made"}
+    argv.update(zip(args[::2], args[1::2], strict=True))
+    code = ("import sys\nfrom graspsmith.cli.main import main\n"
+            f"rc = main(['rigid', 'generate', *{[x for kv in argv.items() for x in kv]!r}])\n"
+            "print(rc, 'torch' in sys.modules, 'mujoco' in sys.modules)")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert res.stdout.split() == ["2", "False", "False"], res
+    err = res.stderr.strip().splitlines()
+    assert len(err) == 1 and needle in err[0], err

@@ -24,6 +24,10 @@ def build_parser() -> argparse.ArgumentParser:
         description="Robot grasp synthesis (GraspQP) and cloth grasping, proven in simulation.",
     )
     parser.add_argument("--version", action="version", version=f"graspsmith {__version__}")
+    loud = parser.add_mutually_exclusive_group()
+    loud.add_argument("-v", "--verbose", action="count", default=0,
+                      help="more log output (-v: info, -vv: debug)")
+    loud.add_argument("-q", "--quiet", action="store_true", help="errors only")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     hands.register(sub)
     rigid.register(sub)
@@ -37,7 +41,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if argv[:3] == ["rigid", "dataset", "status"]:  # the spelling of issue 9 and the docs
         argv = ["rigid", "dataset-status", *argv[3:]]
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    level = logging.ERROR if args.quiet else {0: logging.WARNING, 1: logging.INFO}.get(args.verbose, logging.DEBUG)
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     try:
         return int(args.func(args) or 0)
     except GraspsmithError as exc:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 
 #: Batches up to this size run with one torch thread per process unless ``--threads`` is
 #: given. Measured (docs/benchmarks.md): Shadow, batch 32, one process: 11.3 ms / step with
@@ -25,7 +24,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--hand", required=True, help="hand name (see `graspsmith hands`) or a hand YAML path")
     g.add_argument("--object", required=True, help="mesh path, ycb:<name> or primitive:<shape>")
     g.add_argument("--scale", type=float, default=1.0, help="uniform object scale (default 1)")
-    g.add_argument("--grasp-type", default="power", help="power | precision | pinch")
+    g.add_argument("--grasp-type", default=None,
+                   help="power | precision | pinch, one the hand's spec lists (default: power if "
+                        "supported, else the spec's first type; `graspsmith hands` lists them)")
     g.add_argument("--num-grasps", type=int, default=32, help="grasps to generate (default 32)")
     g.add_argument("--batch-size", type=int, default=32, help="grasps optimised together (default 32)")
     g.add_argument("--steps", type=int, default=7000, help="MALA* steps per batch (default 7000)")
@@ -59,28 +60,30 @@ def register(sub: argparse._SubParsersAction) -> None:
     rigid_dataset.register(rsub)
 
 
-def _workers(value: str) -> int:
-    """``--workers``: a positive int, or 'auto' = the CPU cores this process may use."""
-    import os
-
-    from graspsmith.errors import ConfigError
-
-    if value == "auto":
-        return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
-    try:
-        n = int(value)
-    except ValueError:
-        raise ConfigError(f"--workers must be a positive integer or 'auto', got {value!r}") from None
-    if n < 1:
-        raise ConfigError(f"--workers must be >= 1, got {n}")
-    return n
-
-
 def _generate(args: argparse.Namespace) -> int:
-    import torch
-    from tqdm import tqdm
-
+    from graspsmith.cli.inputs import (
+        check_hand,
+        check_object,
+        check_out_dir,
+        grasp_type_for,
+        workers_arg,
+    )
     from graspsmith.errors import ConfigError
+
+    # every input first, in milliseconds: no torch, no model, no progress bar yet
+    spec = check_hand(args.hand)
+    grasp_type = grasp_type_for(spec, args.grasp_type)
+    check_object(args.object)
+    check_out_dir(args.out)
+    workers = workers_arg(args.workers)
+    if args.steps < 0:
+        raise ConfigError(f"--steps must be >= 0, got {args.steps}")
+    if args.threads is not None and args.threads < 1:
+        raise ConfigError(f"--threads must be >= 1, got {args.threads}")
+
+    import torch
+
+    from graspsmith.cli.progress import SynthesisBar
     from graspsmith.rigid.energy.total_cfg import GraspEnergyCfg
     from graspsmith.rigid.optimize.mala_cfg import MalaCfg
     from graspsmith.rigid.optimize.refine_cfg import RefineCfg
@@ -88,20 +91,15 @@ def _generate(args: argparse.Namespace) -> int:
     from graspsmith.rigid.synthesize_cfg import SynthesisCfg
 
     if args.threads is not None:
-        if args.threads < 1:
-            raise ConfigError(f"--threads must be >= 1, got {args.threads}")
         torch.set_num_threads(args.threads)
     elif args.batch_size <= SMALL_BATCH:
         torch.set_num_threads(1)
-    if args.steps < 0:
-        raise ConfigError(f"--steps must be >= 0, got {args.steps}")
-    workers = _workers(args.workers)
     mala = (MalaCfg.plain_mala() if args.optimizer == "mala" else MalaCfg()).for_steps(args.steps)
     cfg = SynthesisCfg(
         hand=args.hand,
         object=args.object,
         scale=args.scale,
-        grasp_type=args.grasp_type,
+        grasp_type=grasp_type,
         num_grasps=args.num_grasps,
         batch_size=min(args.batch_size, max(args.num_grasps, 2)),
         n_contacts=args.contacts,
@@ -111,20 +109,10 @@ def _generate(args: argparse.Namespace) -> int:
         energy=GraspEnergyCfg(force_closure=_fc_cfg(args.energy)),
         refine=RefineCfg(n_steps=args.refine_steps),
     )
-    total = cfg.n_batches * (cfg.mala.n_steps + cfg.refine.n_steps)
-    bar = tqdm(total=total, desc="MALA*", unit="step", disable=args.no_progress, file=sys.stderr)
-
-    resets: dict[int, int] = {}
-
-    def progress(k, st):
-        bar.update(1)
-        resets[k] = resets.get(k, 0) + st.resets
-        if st.step % 10 == 0 or st.step == cfg.mala.n_steps:
-            bar.set_postfix(batch=k, E=f"{st.energy_mean:.3g}", Emin=f"{st.energy_min:.3g}",
-                            acc=f"{st.acceptance:.2f}", resets=sum(resets.values()), refresh=False)
-
+    bar = SynthesisBar(cfg.n_batches, cfg.mala.n_steps, cfg.refine.n_steps, disable=args.no_progress,
+                       sampler="MALA" if args.optimizer == "mala" else "MALA*")
     try:
-        result = synthesize(cfg, out=args.out, progress=progress, workers=workers,
+        result = synthesize(cfg, out=args.out, progress=bar.update, workers=workers,
                             check_size=not args.no_size_check)
     finally:
         bar.close()

@@ -23,7 +23,9 @@ def register(rsub: argparse._SubParsersAction) -> None:
     d.add_argument("--objects", required=True,
                    help="a directory of meshes, or a text file with one object spec per line")
     d.add_argument("--hands", required=True, help="comma-separated hands, e.g. allegro,shadow")
-    d.add_argument("--grasp-types", default="power", help="comma-separated: power,precision,pinch")
+    d.add_argument("--grasp-types", default=None,
+                   help="comma-separated: power,precision,pinch; each must be listed by every "
+                        "hand's spec (default: each hand's default type, power where supported)")
     d.add_argument("--grasps-per-object", type=int, default=32,
                    help="grasps per object, hand and grasp type (default 32)")
     d.add_argument("--grasps-per-unit", type=int, default=32,
@@ -33,8 +35,9 @@ def register(rsub: argparse._SubParsersAction) -> None:
     d.add_argument("--refine-steps", type=int, default=300, help="refinement steps (default 300)")
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--out", required=True, help="dataset directory")
-    d.add_argument("--workers", type=int, default=None,
-                   help="CPUs of the local Ray instance (default: all); ignored with --ray-address")
+    d.add_argument("--workers", default="auto",
+                   help="CPUs of the local Ray instance, or 'auto' (default): one per usable CPU "
+                        "core; ignored with --ray-address")
     d.add_argument("--ray-address", default=None,
                    help="join this Ray cluster instead of starting a local instance: HOST:PORT "
                    "of its head (ray start --head --port PORT), 'auto', or ray://HOST:10001; "
@@ -49,8 +52,9 @@ def register(rsub: argparse._SubParsersAction) -> None:
                         description="Print a dataset's progress from its catalog (JSON).")
     s.add_argument("dataset", metavar="DATASET")
     s.add_argument("--failed", action="store_true", help="also list the failed units and why")
-    s.add_argument("--workers", type=int, default=1,
-                   help="workers the rest will run on, for the estimated wall time (default 1)")
+    s.add_argument("--workers", default="1",
+                   help="workers the rest will run on, for the estimated wall time: an int or "
+                        "'auto' (default 1)")
     s.set_defaults(func=_status)
 
 
@@ -84,21 +88,46 @@ def _split(value: str) -> tuple[str, ...]:
     return tuple(v.strip() for v in value.split(",") if v.strip())
 
 
+def _checked_inputs(args: argparse.Namespace) -> tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]:
+    """Objects, hands and grasp types, every one checked (no torch, no model, no Ray yet)."""
+    from graspsmith.cli.inputs import check_hand, check_object, check_out_dir, grasp_type_for
+
+    objects = read_objects(args.objects)
+    for obj in objects:
+        check_object(obj)
+    hands = _split(args.hands)
+    specs = [check_hand(h) for h in hands]
+    if args.grasp_types is None:
+        types = tuple(dict.fromkeys(grasp_type_for(s, None) for s in specs))
+    else:
+        types = _split(args.grasp_types)
+    for s in specs:
+        for gt in types:
+            s.check_grasp_type(gt)
+    check_out_dir(args.out)
+    return objects, hands, types
+
+
 def _dataset(args: argparse.Namespace) -> int:
+    from graspsmith.cli.inputs import workers_arg
+    from graspsmith.errors import ConfigError
+
+    objects, hands, grasp_types = _checked_inputs(args)
+    workers = None if args.ray_address else workers_arg(args.workers)
+    if args.steps < 0:
+        raise ConfigError(f"--steps must be >= 0, got {args.steps}")
+
     from tqdm import tqdm
 
-    from graspsmith.errors import ConfigError
     from graspsmith.rigid.optimize.mala_cfg import MalaCfg
     from graspsmith.rigid.optimize.refine_cfg import RefineCfg
     from graspsmith.rigid.synthesize_cfg import SynthesisCfg
     from graspsmith.scale.dataset import run_dataset
     from graspsmith.scale.dataset_cfg import DatasetCfg
 
-    if args.steps < 0:
-        raise ConfigError(f"--steps must be >= 0, got {args.steps}")
     cfg = DatasetCfg(
-        objects=read_objects(args.objects), hands=_split(args.hands),
-        grasp_types=_split(args.grasp_types), grasps_per_object=args.grasps_per_object,
+        objects=objects, hands=hands,
+        grasp_types=grasp_types, grasps_per_object=args.grasps_per_object,
         grasps_per_unit=args.grasps_per_unit,
         base=SynthesisCfg(batch_size=args.batch_size, seed=args.seed,
                           mala=MalaCfg().for_steps(args.steps),
@@ -116,7 +145,7 @@ def _dataset(args: argparse.Namespace) -> int:
         bar.update(1)
 
     try:
-        res = run_dataset(cfg, args.out, workers=args.workers, ray_address=args.ray_address,
+        res = run_dataset(cfg, args.out, workers=workers, ray_address=args.ray_address,
                           evaluate=args.evaluate, max_retries=args.max_retries,
                           on_total=on_total, on_unit=on_unit)
     finally:
@@ -146,13 +175,12 @@ def _hms(seconds: float) -> str:
 
 
 def _status(args: argparse.Namespace) -> int:
+    from graspsmith.cli.inputs import workers_arg
     from graspsmith.data.catalog import Catalog
-    from graspsmith.errors import ConfigError
 
-    if args.workers < 1:
-        raise ConfigError(f"--workers must be >= 1, got {args.workers}")
+    workers = workers_arg(args.workers)
     with Catalog.open(args.dataset) as cat:
-        out = _summary_dict(cat.summary(), args.workers)
+        out = _summary_dict(cat.summary(), workers)
         if args.failed:
             out["failed_units"] = {u.key: u.error for u in cat.units("failed")}
     print(json.dumps(out, indent=2))

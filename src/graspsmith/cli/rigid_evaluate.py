@@ -20,7 +20,7 @@ def register(rsub: argparse._SubParsersAction) -> None:
     e.add_argument("--protocols", default="graspqp,dexgraspbench",
                    help="comma-separated protocols: graspqp, dexgraspbench (default both)")
     e.add_argument("--force", type=float, default=None,
-                   help="graspqp protocol push [N] (default 3; the review cites 5)")
+                   help="graspqp protocol push [N] (default 3)")
     e.add_argument("--friction", type=float, default=None, help="override the protocols' friction")
     e.add_argument("--squeeze-scale", type=float, default=None,
                    help="multiply the stored squeeze (0: hold at the grasp; default 1)")
@@ -52,13 +52,24 @@ def protocols_from_args(args: argparse.Namespace):
 
 
 def _evaluate(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from graspsmith.cli.inputs import check_out_dir, workers_arg
+    from graspsmith.errors import StoreError
+
+    for run in args.runs:  # the full checks (checksums, hand spec) follow in load_run
+        if not (Path(run) / "grasps.h5").is_file():
+            raise StoreError(f"{run} is not a finished run directory (no {Path(run) / 'grasps.h5'}); run "
+                             "`graspsmith rigid generate ... --out DIR` to completion first")
+    check_out_dir(args.out)
+    workers = workers_arg(args.workers)
+
     from tqdm import tqdm
 
-    from graspsmith.cli.rigid import _workers
     from graspsmith.rigid.evaluate.evaluate_cfg import EvaluateCfg
     from graspsmith.rigid.evaluate.runner import evaluate_runs
 
-    cfg = EvaluateCfg(protocols=protocols_from_args(args), workers=_workers(args.workers))
+    cfg = EvaluateCfg(protocols=protocols_from_args(args), workers=workers)
     bars: list = []  # made once the runs are read, so bad input prints only its error line
 
     def total(n: int) -> None:

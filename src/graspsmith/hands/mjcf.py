@@ -52,7 +52,7 @@ def resolve_model_file(spec: HandSpec) -> ModelSource:
     if spec.model_package is None:
         p = Path(spec.model_relpath).expanduser()
         if not p.is_absolute():
-            p = (spec.yaml_path.parent / p).resolve()
+            p = ((spec.base_dir or spec.yaml_path.parent) / p).resolve()
         if not p.is_file():
             raise AssetNotFoundError(f"{spec.yaml_path}: model file not found: {p}")
         return ModelSource(None, None, p)
@@ -72,10 +72,6 @@ def resolve_model_file(spec: HandSpec) -> ModelSource:
     except importlib.metadata.PackageNotFoundError:
         version = None
     return ModelSource(spec.model_package, version, p)
-
-
-def _joint_names_of(body: mujoco.MjsBody) -> list[str]:
-    return [j.name for j in body.joints]
 
 
 def _ancestors(body: mujoco.MjsBody, world: mujoco.MjsBody) -> list[mujoco.MjsBody]:

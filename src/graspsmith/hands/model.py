@@ -1,5 +1,6 @@
 """``HandModel``: one robot hand for grasp synthesis (FK, couplings, contact candidates,
-collision spheres, surface points, palm frame) plus its export to MuJoCo. The build
+collision spheres, surface points, palm frame, grasp-type masks). Its export to MuJoCo
+(reduced MJCF, ``qpos``) is ``hand.export`` (:mod:`graspsmith.hands.export`); the build
 pipeline that derives all of it from the spec is :mod:`graspsmith.hands.build`.
 
 Frames: the hand root body gets a free pose (translation ``(B, 3)`` [m], rotation
@@ -9,10 +10,8 @@ batched FK. Joint values are radians (hinge) or metres (slide).
 
 from __future__ import annotations
 
-import functools
 import logging
 from pathlib import Path
-from typing import Any
 
 import mujoco
 import numpy as np
@@ -20,67 +19,19 @@ import torch
 
 from graspsmith.backend import Backend, use_compiled
 from graspsmith.errors import HandModelError, ShapeError
-from graspsmith.grasp_types import GRASP_TYPES
-from graspsmith.hands.build import HandData, add_excludes, prepare_hand
+from graspsmith.hands.build import HandData, prepare_hand
 from graspsmith.hands.collision_geoms import CollisionGeoms
 from graspsmith.hands.coupling import JointCoupling
+from graspsmith.hands.export import MujocoExport
+from graspsmith.hands.grasp_mask import GraspMask
 from graspsmith.hands.kinematics import HandFK, KinematicTree
-from graspsmith.hands.link_geometry import (
-    LinkGeometry,
-)
-from graspsmith.hands.mjcf import ModelSource, build_hand_mjspec, place_root
+from graspsmith.hands.link_geometry import LinkGeometry
+from graspsmith.hands.mjcf import ModelSource
 from graspsmith.hands.point_kinematics import HandPoints, LinkVectorKinematics
 from graspsmith.hands.spec import HandSpec
 from graspsmith.tensor_cfg import TensorCfg
 
 log = logging.getLogger(__name__)
-
-
-@functools.lru_cache(maxsize=32)
-def _asset_elements(ms: mujoco.MjSpec, base: Path) -> list[tuple[Any, Path]]:
-    """(element, absolute file) of every mesh, texture and height field with a file.
-
-    Relative files are found as MuJoCo does: meshes and height fields under ``meshdir``,
-    textures under ``texturedir``, both relative to the model file's folder ``base``.
-    """
-    out: list[tuple[Any, Path]] = []
-    for elems, d in ((ms.meshes, ms.meshdir), (ms.hfields, ms.meshdir), (ms.textures, ms.texturedir)):
-        for e in elems:
-            f = getattr(e, "file", "")
-            if not f:
-                continue
-            p = Path(f)
-            out.append((e, p if p.is_absolute() else base / (d or "") / p))
-    return out
-
-
-def _copy_assets(ms: mujoco.MjSpec, base: Path, xml_dir: Path, assets_dir: str) -> None:
-    """Copy the spec's asset files into ``xml_dir / assets_dir`` and point the spec there."""
-    import hashlib
-    import shutil
-
-    from graspsmith.data.atomic import atomic_path
-
-    if Path(assets_dir).is_absolute() or ".." in Path(assets_dir).parts:
-        raise HandModelError(f"assets_dir must be a folder name relative to the model file, got {assets_dir!r}")
-    dest = xml_dir / assets_dir
-    used: dict[str, Path] = {}
-    for e, src in _asset_elements(ms, base):
-        if not src.is_file():
-            raise HandModelError(f"{base}: asset file {src} of the hand model is missing")
-        rel = Path(e.file)
-        if rel.is_absolute() or ".." in rel.parts or used.get(rel.as_posix(), src) != src:
-            tag = hashlib.sha256(str(src).encode()).hexdigest()[:8]
-            rel = Path(f"{tag}_{src.name}")
-        used[rel.as_posix()] = src
-        target = dest / rel
-        if not (target.is_file() and target.read_bytes() == src.read_bytes()):
-            with atomic_path(target) as tmp:
-                shutil.copyfile(src, tmp)
-        e.file = rel.as_posix()
-    ms.modelfiledir = str(xml_dir)  # so compiling for to_xml finds the copies
-    ms.meshdir = assets_dir
-    ms.texturedir = assets_dir
 
 
 class HandModel:
@@ -97,6 +48,7 @@ class HandModel:
         model_path: the original MJCF/URDF file.
         source: ``{"package", "version", "file"}``.
         mj_model: compiled reduced MuJoCo model (root at the origin, no free joint).
+        export: the reduced model as MJCF / ``MjSpec`` and the ``qpos`` map.
     """
 
     def __init__(self, spec: HandSpec, tensor_cfg: TensorCfg | None = None) -> None:
@@ -104,7 +56,6 @@ class HandModel:
         self.cfg = tensor_cfg or TensorCfg()
         data = prepare_hand(spec)
         self._source: ModelSource = data.source
-        self._rest_excludes = data.rest_excludes
         self.mj_model = data.mj_model
         m = self.mj_model
         self.all_joint_names = [m.joint(j).name for j in range(m.njnt)]
@@ -112,79 +63,38 @@ class HandModel:
         self.tree = KinematicTree(m, root_id, self.cfg)
         self.link_names = list(self.tree.link_names)
         self.coupling: JointCoupling = data.coupling
+        self.export = MujocoExport(spec, data.source, data.rest_excludes, self.mj_model, self.coupling)
         self.joint_names = [self.all_joint_names[j] for j in self.coupling.independent]
         kw = self.cfg.kw
         self.lower = torch.tensor(self.coupling.lower, **kw)
         self.upper = torch.tensor(self.coupling.upper, **kw)
-        self._qpos0 = np.asarray(m.qpos0, dtype=np.float64)
         self._validate_names()
-        base = np.clip(self._qpos0[self.coupling.independent], self.coupling.lower, self.coupling.upper)
+        if spec.dof is not None and spec.dof != self.n_dof:
+            raise HandModelError(f"{spec.yaml_path}: field 'dof': the spec states {spec.dof}, the built "
+                                 f"hand has {self.n_dof} independent joints: {self.joint_names}")
+        qpos0 = np.asarray(m.qpos0, dtype=np.float64)
+        base = np.clip(qpos0[self.coupling.independent], self.coupling.lower, self.coupling.upper)
         self.default_q = torch.tensor(self._values(base, spec.default_q, "default_q"), **kw)
         self.open_q = torch.tensor(self._values(base, spec.open_q, "open_q"), **kw)
         self._build_geometry(data)
+        self._masks: dict[str, GraspMask] = {}
 
-    # ------------------------------------------------------------------ construction
+    # ------------------------------------------------------------------ export (hand.export)
     def mujoco_spec(self, translation: np.ndarray | None = None,
                     rotation: np.ndarray | None = None) -> mujoco.MjSpec:
-        """A fresh ``MjSpec`` of the reduced hand, root placed at the given pose.
-
-        Its compiled ``qpos`` layout is that of :meth:`to_mujoco_qpos`. The integrator is
-        ``implicitfast``.
-
-        Args:
-            translation: (3,) root position in the world [m] (default origin).
-            rotation: (3, 3) root orientation (default identity).
-        """
-        ms = build_hand_mjspec(self.spec, self._source)
-        add_excludes(ms, self._rest_excludes)
-        if translation is not None or rotation is not None:
-            place_root(ms, self.spec.root_body,
-                       np.eye(3) if rotation is None else np.asarray(rotation, dtype=float),
-                       np.zeros(3) if translation is None else np.asarray(translation, dtype=float))
-        return ms
-
-    def asset_files(self) -> list[tuple[str, Path]]:
-        """Every file the reduced model loads: ``(file attribute as in the model, absolute path)``
-        of each mesh, texture and height field, in model order."""
-        ms = self.mujoco_spec()
-        return [(str(e.file), p) for e, p in _asset_elements(ms, self.model_path.parent)]
+        """:meth:`MujocoExport.mujoco_spec <graspsmith.hands.export.MujocoExport.mujoco_spec>`."""
+        return self.export.mujoco_spec(translation, rotation)
 
     def write_mujoco_xml(self, path: str | Path, translation: np.ndarray | None = None,
                          rotation: np.ndarray | None = None, assets_dir: str | None = None) -> Path:
-        """Write the reduced hand (see :meth:`mujoco_spec`) as a standalone MJCF file.
+        """:meth:`MujocoExport.write_xml <graspsmith.hands.export.MujocoExport.write_xml>`."""
+        return self.export.write_xml(path, translation, rotation, assets_dir)
 
-        With ``assets_dir`` (a folder name relative to the file, e.g. ``"hand_assets"``) every
-        mesh, texture and height field the model loads is copied there and ``meshdir`` /
-        ``texturedir`` point to it relatively (MuJoCo resolves them against the model
-        file's folder), so the file and the folder can be copied anywhere together. Without
-        it the directories are made absolute (the file then loads only on this machine).
-        Either way it loads with ``mujoco.MjModel.from_xml_path`` with the ``qpos`` layout of
-        :meth:`to_mujoco_qpos`. Written atomically (each copied asset too).
+    def to_mujoco_qpos(self, q: torch.Tensor | np.ndarray) -> np.ndarray:
+        """:meth:`MujocoExport.to_qpos <graspsmith.hands.export.MujocoExport.to_qpos>`."""
+        return self.export.to_qpos(q)
 
-        Args:
-            path: target ``.xml`` file.
-            translation, rotation: optional root pose, as in :meth:`mujoco_spec`.
-            assets_dir: folder for copies of the assets, relative to ``path``'s folder.
-        Returns:
-            The written path.
-        """
-        from graspsmith.data.atomic import atomic_write_bytes
-
-        ms = self.mujoco_spec(translation, rotation)
-        base = self.model_path.parent
-        if assets_dir is not None:
-            _copy_assets(ms, base, Path(path).parent, assets_dir)
-        else:
-            for attr in ("meshdir", "texturedir"):
-                d = getattr(ms, attr)
-                setattr(ms, attr, str(base / d) if d and not Path(d).is_absolute() else (d or str(base)))
-        try:
-            xml = ms.to_xml()
-        except Exception as exc:
-            raise HandModelError(f"{self.model_path}: cannot write the reduced hand as MJCF: {exc}") from exc
-        atomic_write_bytes(path, xml.encode())
-        return Path(path)
-
+    # ------------------------------------------------------------------ construction
     def _validate_names(self) -> None:
         s, where = self.spec, self.spec.yaml_path
         links = set(self.link_names)
@@ -324,11 +234,6 @@ class HandModel:
         if q.ndim != 2 or q.shape[1] != self.n_dof:
             raise ShapeError(f"{self.name}: q must have shape (B, {self.n_dof}), got {tuple(q.shape)}")
 
-    def full_joints(self, q: torch.Tensor) -> torch.Tensor:
-        """(B, D) independent joints -> (B, J) all joints (couplings applied) [rad or m]."""
-        self._check_q(q)
-        return self.coupling.full(q)
-
     def forward_kinematics(self, translation: torch.Tensor, rotation: torch.Tensor,
                            q: torch.Tensor) -> HandFK:
         """Batched FK.
@@ -382,11 +287,30 @@ class HandModel:
         """
         return fk.to_world(self._cand_link, self._cand_local), fk.rotate(self._cand_link, self._cand_nrm_local)
 
-    def candidate_mask(self, grasp_type: str) -> torch.Tensor:
-        """(M,) bool: candidates allowed for ``grasp_type`` (power|precision|pinch)."""
-        links = {self.link_names.index(x) for x in self.spec.grasp_links(grasp_type)}
-        return torch.tensor([int(i) in links for i in self._cand_link.tolist()], dtype=torch.bool,
+    def grasp_mask(self, grasp_type: str) -> GraspMask:
+        """The candidates and frozen joints of ``grasp_type`` (validated here, once).
+
+        Raises:
+            ConfigError: an unknown grasp type, or one the hand's spec does not list.
+        """
+        self.spec.check_grasp_type(grasp_type)
+        if grasp_type not in self._masks:
+            self._masks[grasp_type] = self._make_grasp_mask(grasp_type)
+        return self._masks[grasp_type]
+
+    def _make_grasp_mask(self, grasp_type: str) -> GraspMask:
+        allowed = set(self.spec.grasp_links(grasp_type))
+        links = {self.link_names.index(x) for x in allowed}
+        cand = torch.tensor([int(i) in links for i in self._cand_link.tolist()], dtype=torch.bool,
                             device=self._cand_link.device)
+        fl = self.finger_links()
+        frozen: set[str] = set()
+        for finger, joints in self.spec.fingers:
+            if not allowed & set(fl[finger]):
+                frozen.update(joints)
+        frozen_q = torch.tensor([j in frozen for j in self.joint_names], dtype=torch.bool,
+                                device=self.lower.device)
+        return GraspMask(grasp_type, tuple(x for x in self.link_names if x in allowed), cand, frozen_q)
 
     def finger_links(self) -> dict[str, list[str]]:
         """Finger -> links moved by its joints, or by joints coupled to them (the joints'
@@ -409,22 +333,6 @@ class HandModel:
             out[finger] = [self.link_names[i] for i in sorted(moved)]
         return out
 
-    def frozen_joint_mask(self, grasp_type: str) -> torch.Tensor:
-        """(D,) bool: independent joints of fingers that supply no contacts for ``grasp_type``.
-
-        Those joints are meant to be held at :attr:`open_q`.
-        """
-        if grasp_type not in GRASP_TYPES:
-            raise HandModelError(f"unknown grasp type {grasp_type!r}; known: {list(GRASP_TYPES)}")
-        allowed = set(self.spec.grasp_links(grasp_type))
-        fl = self.finger_links()
-        frozen: set[str] = set()
-        for finger, joints in self.spec.fingers:
-            if not allowed & set(fl[finger]):
-                frozen.update(joints)
-        return torch.tensor([j in frozen for j in self.joint_names], dtype=torch.bool,
-                            device=self.lower.device)
-
     def collision_spheres(self, fk: HandFK) -> tuple[torch.Tensor, torch.Tensor]:
         """Sphere centres (B, S, 3) [m] in the world and radii (S,) [m]."""
         return fk.to_world(self._sph_link, self._sph_local), self._sph_radius
@@ -444,32 +352,13 @@ class HandModel:
         u = torch.nn.functional.normalize(u - (u @ a) * a, dim=0)
         return p + R @ o, R @ a, R @ u
 
-    # ------------------------------------------------------------------ MuJoCo
-    def to_mujoco_qpos(self, q: torch.Tensor | np.ndarray) -> np.ndarray:
-        """Full MuJoCo ``qpos`` of the reduced hand model (:meth:`mujoco_spec`).
-
-        Args:
-            q: (B, D) independent joints [rad or m].
-        Returns:
-            (B, nq) float64 numpy array, couplings applied.
-        """
-        qt = torch.as_tensor(np.asarray(q.detach().cpu() if isinstance(q, torch.Tensor) else q),
-                             dtype=torch.float64)
-        if qt.ndim == 1:
-            qt = qt[None]
-        self._check_q(qt)
-        full = self.coupling.full(qt).numpy()
-        out = np.tile(self._qpos0, (full.shape[0], 1))
-        adr = [int(self.mj_model.jnt_qposadr[j]) for j in range(self.mj_model.njnt)]
-        out[:, adr] = full
-        return out
-
     def summary(self) -> dict:
-        """A JSON-able description (for ``graspsmith hands``)."""
+        """A JSON-able description (for ``graspsmith hands --load``)."""
         return {
             "name": self.name,
             "dof": self.n_dof,
-            "joints_in_file": len(mujoco.MjSpec.from_file(str(self.model_path)).joints),
+            "grasp_types": list(self.spec.supported_grasp_types),
+            "joints_in_file": self.export.joints_in_file(),
             "joints_reduced": self.mj_model.njnt,
             "links": self.n_links,
             "contact_candidates": self.n_candidates,

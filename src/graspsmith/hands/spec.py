@@ -14,29 +14,35 @@ values and the palm frame. Example (``specs/allegro.yaml``)::
     open_q: {...}
     palm: {link: palm, origin: [0, 0, 0], approach: [1, 0, 0], up: [0, 0, 1]}
     couplings: [{joint: a, driver: b, polycoef: [0, 1]}] # optional, joint = poly(driver)
+    servo: {kp: 10.0, kv: 0.1, force_limit: 1.6}         # evaluation servos (docs/hands.md)
+    dof: 16                                              # optional, checked when built
 
 ``model.path`` without ``package`` is a path relative to the YAML file (or absolute), so a
-user's own MJCF/URDF works the same way. ``power`` always means all contact links.
+user's own MJCF/URDF works the same way. ``grasp_types`` lists the supported grasp types;
+``power: all`` means every contact link. A spec without ``grasp_types`` supports ``power``
+only. The full guide, field by field, is ``docs/hands.md``.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import yaml
 
-from graspsmith.errors import HandModelError
-from graspsmith.grasp_types import GRASP_TYPES
+from graspsmith.errors import ConfigError, HandModelError
+from graspsmith.grasp_types import GRASP_TYPES, check_grasp_type
 
 _TOP_KEYS = {
     "name", "model", "angle", "root_body", "geom_source", "contact_links", "grasp_types",
     "fingers", "default_q", "open_q", "palm", "couplings", "spheres_per_link",
     "surface_points_per_link", "seed", "description", "drop_equalities", "joint_limits",
-    "dorsal_cutoff",
+    "dorsal_cutoff", "servo", "dof",
 }
+#: Keys of the ``servo`` block (:class:`graspsmith.rigid.evaluate.evaluate_cfg.ServoCfg`).
+SERVO_KEYS = ("kp", "kv", "force_limit", "armature")
 
 
 @dataclass(frozen=True)
@@ -69,7 +75,8 @@ class HandSpec:
         root_body: the body that gets the free root pose; bodies above it are dropped.
         geom_source: ``"collision"`` (geoms with contype/conaffinity) or ``"visual"``.
         contact_links: ((link, n_candidates), ...).
-        grasp_types: ((type, (links, ...)), ...) for ``precision`` and ``pinch``.
+        grasp_types: ((type, (links, ...)), ...): the supported grasp types and the links
+            that may supply their contacts (``power: all`` in the YAML = every contact link).
         fingers: ((finger, (joint names, ...)), ...).
         default_q, open_q: ((joint name, value), ...) for independent joints [rad or m].
         palm_link: link of the palm frame.
@@ -87,10 +94,17 @@ class HandSpec:
         spheres_per_link: max collision spheres fitted per link.
         surface_points_per_link: surface samples per link for penetration.
         seed: seed of all sampling (candidates, spheres, surface points).
+        servo: ((key, value), ...) of the evaluation's joint position servos (keys of
+            :data:`SERVO_KEYS`: kp [N m / rad], kv [N m s / rad], force_limit [N m],
+            armature [kg m^2]; [N], [m] for slide joints); ``None``: not stated (the
+            evaluation then uses its default servo and warns).
+        dof: the independent DoF the hand must have once built (``None``: not stated).
+        base_dir: folder that a relative ``model.path`` is taken from (the YAML's folder;
+            for a spec stored in a run directory, the folder of the original YAML).
     """
 
     name: str
-    yaml_path: Path
+    yaml_path: Path = field(compare=False)  # where it was read; equal content + base_dir = equal spec
     model_package: str | None
     model_relpath: str
     root_body: str
@@ -112,6 +126,9 @@ class HandSpec:
     spheres_per_link: int = 4
     surface_points_per_link: int = 48
     seed: int = 0
+    servo: tuple[tuple[str, float], ...] | None = None
+    dof: int | None = None
+    base_dir: Path | None = None
     description: str = field(default="", compare=False)
 
     def __post_init__(self) -> None:
@@ -129,20 +146,20 @@ class HandSpec:
                 raise HandModelError(f"{where}: field 'contact_links.{link}' must be an int >= 1, got {n!r}")
         names = {k for k, _ in self.contact_links}
         for gt, links in self.grasp_types:
-            if gt not in ("precision", "pinch"):
-                raise HandModelError(f"{where}: field 'grasp_types.{gt}': only precision|pinch may be set")
+            if gt not in GRASP_TYPES:
+                raise HandModelError(f"{where}: field 'grasp_types.{gt}': not a grasp type; "
+                                     f"known: {', '.join(GRASP_TYPES)}")
             bad = [x for x in links if x not in names]
             if bad or not links:
                 raise HandModelError(
                     f"{where}: field 'grasp_types.{gt}' names links that are not contact links: {bad or links}"
                 )
         for vec, fname in ((self.palm_approach, "palm.approach"), (self.palm_up, "palm.up")):
-            v = np.asarray(vec, dtype=float)
-            if v.shape != (3,) or not np.isfinite(v).all() or np.linalg.norm(v) < 1e-9:
+            if len(vec) != 3 or not all(math.isfinite(x) for x in vec) or math.hypot(*vec) < 1e-9:
                 raise HandModelError(f"{where}: field '{fname}' must be a nonzero 3-vector, got {vec!r}")
-        a = np.asarray(self.palm_approach, float)
-        u = np.asarray(self.palm_up, float)
-        if np.linalg.norm(np.cross(a / np.linalg.norm(a), u / np.linalg.norm(u))) < 1e-3:
+        (a0, a1, a2), (u0, u1, u2) = self.palm_approach, self.palm_up
+        cross = (a1 * u2 - a2 * u1, a2 * u0 - a0 * u2, a0 * u1 - a1 * u0)
+        if math.hypot(*cross) < 1e-3 * math.hypot(a0, a1, a2) * math.hypot(u0, u1, u2):
             raise HandModelError(f"{where}: field 'palm.up' is parallel to 'palm.approach'")
         for c in self.couplings:
             if not 1 <= len(c.polycoef) <= 5:
@@ -154,22 +171,47 @@ class HandSpec:
             raise HandModelError(f"{where}: field 'dorsal_cutoff' must be in [-1, 1] or null, got {self.dorsal_cutoff!r}")
         if self.spheres_per_link < 1 or self.surface_points_per_link < 1:
             raise HandModelError(f"{where}: fields 'spheres_per_link'/'surface_points_per_link' must be >= 1")
+        for key, v in self.servo or ():
+            lo_ok = v >= 0 if key in ("kv", "armature") else v > 0
+            if key not in SERVO_KEYS or not (math.isfinite(v) and lo_ok):
+                raise HandModelError(f"{where}: field 'servo.{key}': expected one of {SERVO_KEYS} "
+                                     f"with a finite value (> 0 for kp/force_limit, >= 0 else), got {v!r}")
+        if self.dof is not None and self.dof < 1:
+            raise HandModelError(f"{where}: field 'dof' must be an int >= 1, got {self.dof!r}")
 
     # convenience views -------------------------------------------------------------------
-    def grasp_links(self, grasp_type: str) -> tuple[str, ...]:
-        """Links allowed to supply contacts for ``grasp_type`` (power = all contact links)."""
-        if grasp_type not in GRASP_TYPES:
-            raise HandModelError(f"unknown grasp type {grasp_type!r}; known: {list(GRASP_TYPES)}")
-        if grasp_type == "power":
-            return tuple(k for k, _ in self.contact_links)
-        d = dict(self.grasp_types)
-        if grasp_type not in d:
-            raise HandModelError(f"hand {self.name!r} ({self.yaml_path}) defines no {grasp_type!r} links")
-        return d[grasp_type]
+    @property
+    def supported_grasp_types(self) -> tuple[str, ...]:
+        """The grasp types this hand supports, in the YAML's order."""
+        return tuple(gt for gt, _ in self.grasp_types)
 
     @property
-    def model_file_hint(self) -> str:
-        return f"{self.model_package}:{self.model_relpath}" if self.model_package else self.model_relpath
+    def default_grasp_type(self) -> str:
+        """``power`` if supported, else the first listed type."""
+        types = self.supported_grasp_types
+        return "power" if "power" in types else types[0]
+
+    @property
+    def n_candidates(self) -> int:
+        """Contact candidates the spec asks for (sum over ``contact_links``)."""
+        return sum(n for _, n in self.contact_links)
+
+    def check_grasp_type(self, grasp_type: str) -> str:
+        """``grasp_type`` if this hand supports it.
+
+        Raises:
+            ConfigError: an unknown grasp type (with a close match), or one this hand's
+                spec does not list (naming the ones it does).
+        """
+        check_grasp_type(grasp_type)
+        if grasp_type not in self.supported_grasp_types:
+            raise ConfigError(f"hand {self.name!r} does not support {grasp_type!r} grasps; its spec "
+                              f"({self.yaml_path}) lists {', '.join(self.supported_grasp_types)}")
+        return grasp_type
+
+    def grasp_links(self, grasp_type: str) -> tuple[str, ...]:
+        """Links allowed to supply contacts for ``grasp_type`` (see :meth:`check_grasp_type`)."""
+        return dict(self.grasp_types)[self.check_grasp_type(grasp_type)]
 
 
 def _err(path: Path, fld: str, msg: str) -> HandModelError:
@@ -183,13 +225,10 @@ def _str(path: Path, fld: str, v: Any) -> str:
 
 
 def _vec3(path: Path, fld: str, v: Any) -> tuple[float, float, float]:
-    try:
-        a = np.asarray(v, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise _err(path, fld, f"expected 3 numbers, got {v!r}") from exc
-    if a.shape != (3,):
+    if not isinstance(v, (list, tuple)) or len(v) != 3 \
+            or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
         raise _err(path, fld, f"expected 3 numbers, got {v!r}")
-    return (float(a[0]), float(a[1]), float(a[2]))
+    return (float(v[0]), float(v[1]), float(v[2]))
 
 
 def _mapping(path: Path, fld: str, v: Any) -> dict:
@@ -201,7 +240,7 @@ def _mapping(path: Path, fld: str, v: Any) -> dict:
 def _joint_values(path: Path, fld: str, v: Any) -> tuple[tuple[str, float], ...]:
     out = []
     for k, x in _mapping(path, fld, v or {}).items():
-        if not isinstance(x, (int, float)) or not np.isfinite(x):
+        if not isinstance(x, (int, float)) or not math.isfinite(x):
             raise _err(path, f"{fld}.{k}", f"expected a number, got {x!r}")
         out.append((str(k), float(x)))
     return tuple(out)
@@ -216,6 +255,36 @@ def _name_lists(path: Path, fld: str, v: Any) -> tuple[tuple[str, tuple[str, ...
     return tuple(out)
 
 
+def _grasp_types(path: Path, v: Any, links: tuple[str, ...]) -> tuple[tuple[str, tuple[str, ...]], ...]:
+    """``grasp_types``: type -> link list, or ``all`` (every contact link); absent: power only."""
+    if v is None:
+        return (("power", links),)
+    out = []
+    for k, lst in _mapping(path, "grasp_types", v).items():
+        if lst == "all":
+            out.append((str(k), links))
+        elif isinstance(lst, list) and all(isinstance(x, str) for x in lst):
+            out.append((str(k), tuple(lst)))
+        else:
+            raise _err(path, f"grasp_types.{k}", f"expected a list of contact links or 'all', got {lst!r}")
+    if not out:
+        raise _err(path, "grasp_types", "lists no grasp type (omit the field for power only)")
+    return tuple(out)
+
+
+def _servo(path: Path, v: Any) -> tuple[tuple[str, float], ...] | None:
+    if v is None:
+        return None
+    out = []
+    for k, x in _mapping(path, "servo", v).items():
+        if k not in SERVO_KEYS:
+            raise _err(path, f"servo.{k}", f"unknown key; allowed: {', '.join(SERVO_KEYS)}")
+        if isinstance(x, bool) or not isinstance(x, (int, float)):
+            raise _err(path, f"servo.{k}", f"expected a number, got {x!r}")
+        out.append((str(k), float(x)))
+    return tuple(out)
+
+
 def _cutoff(path: Path, v: Any) -> float | None:
     if v is None:
         return None
@@ -224,11 +293,13 @@ def _cutoff(path: Path, v: Any) -> float | None:
     return float(v)
 
 
-def load_hand_spec(path: str | Path) -> HandSpec:
+def load_hand_spec(path: str | Path, base_dir: str | Path | None = None) -> HandSpec:
     """Read and validate a hand YAML file.
 
     Args:
         path: the YAML file.
+        base_dir: folder a relative ``model.path`` is taken from (default: the YAML's
+            folder; a copy stored in a run directory passes the original's folder).
     Returns:
         The validated :class:`HandSpec`.
     Raises:
@@ -237,8 +308,10 @@ def load_hand_spec(path: str | Path) -> HandSpec:
     path = Path(path).expanduser().resolve()
     try:
         raw = yaml.safe_load(path.read_text())
-    except FileNotFoundError as exc:
+    except (FileNotFoundError, NotADirectoryError) as exc:
         raise HandModelError(f"{path}: hand spec file not found") from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        raise HandModelError(f"{path}: hand spec file unreadable: {exc}") from exc
     except yaml.YAMLError as exc:
         raise HandModelError(f"{path}: not valid YAML: {exc}") from exc
     if not isinstance(raw, dict):
@@ -307,6 +380,10 @@ def load_hand_spec(path: str | Path) -> HandSpec:
             raise _err(path, fld, f"expected an int, got {v!r}")
         return v
 
+    dof = raw.get("dof")
+    if dof is not None:
+        dof = _int("dof", 0)
+
     return HandSpec(
         name=_str(path, "name", raw["name"]),
         yaml_path=path,
@@ -316,7 +393,7 @@ def load_hand_spec(path: str | Path) -> HandSpec:
         root_body=_str(path, "root_body", raw["root_body"]),
         geom_source=str(raw.get("geom_source", "collision")),
         contact_links=tuple(contact),
-        grasp_types=_name_lists(path, "grasp_types", raw.get("grasp_types")),
+        grasp_types=_grasp_types(path, raw.get("grasp_types"), tuple(k for k, _ in contact)),
         fingers=_name_lists(path, "fingers", raw.get("fingers")),
         default_q=_joint_values(path, "default_q", raw.get("default_q")),
         open_q=_joint_values(path, "open_q", raw.get("open_q")),
@@ -331,8 +408,11 @@ def load_hand_spec(path: str | Path) -> HandSpec:
         spheres_per_link=_int("spheres_per_link", 4),
         surface_points_per_link=_int("surface_points_per_link", 48),
         seed=_int("seed", 0),
+        servo=_servo(path, raw.get("servo")),
+        dof=dof,
+        base_dir=Path(base_dir).expanduser().resolve() if base_dir is not None else path.parent,
         description=str(raw.get("description", "")),
     )
 
 
-__all__ = ["CouplingSpec", "HandSpec", "load_hand_spec"]
+__all__ = ["SERVO_KEYS", "CouplingSpec", "HandSpec", "load_hand_spec"]

@@ -6,6 +6,7 @@ Run directory layout (all writes atomic; a killed run resumes where it stopped):
     OUT/checkpoints/batch_K.pt   optimiser state of the batch in progress
     OUT/shards/batch_K.h5        finished batches (graspsmith.grasps format)
     OUT/history/batch_K.csv      the batch's energy statistics every 10 steps
+    OUT/hand_spec.yaml           the hand's YAML spec, byte for byte (graspsmith.rigid.run_hand)
     OUT/hand_model.xml           the reduced hand MJCF that mujoco_qpos refers to
     OUT/hand_assets/             copies of its meshes (meshdir is relative: OUT is portable)
     OUT/grasps.h5, OUT/meta.json the merged result (written last)
@@ -46,6 +47,7 @@ from graspsmith.rigid.optimize.mala import MalaStar, StepStats
 from graspsmith.rigid.optimize.refine import refine
 from graspsmith.rigid.penetration_depth import PenetrationGauge
 from graspsmith.rigid.pose import HandPose
+from graspsmith.rigid.run_hand import spec_record, store_hand_spec
 from graspsmith.rigid.stages import grasp_stages
 from graspsmith.rigid.synthesize_cfg import SynthesisCfg
 from graspsmith.tensor_cfg import TensorCfg
@@ -84,15 +86,18 @@ class GraspSynthesizer:
     """Holds the loaded hand, object and energy for one configuration."""
 
     def __init__(self, cfg: SynthesisCfg) -> None:
-        from graspsmith.hands import load_hand
+        from graspsmith.hands import hand_from_spec, hand_spec
         from graspsmith.objects import load_object
 
         self.cfg = cfg
         self.tcfg = TensorCfg(dtype=torch.float64 if cfg.dtype == "float64" else torch.float32)
-        self.hand = load_hand(cfg.hand, tensor_cfg=self.tcfg)
+        self.spec = spec = hand_spec(cfg.hand)  # the file stored in the run (the hand's may be a copy)
+        spec.check_grasp_type(cfg.grasp_type)  # before anything is built
+        self.hand = hand_from_spec(spec, tensor_cfg=self.tcfg)
         self.obj = load_object(cfg.object, scale=cfg.scale, tensor_cfg=self.tcfg)
         self.energy = GraspEnergy(self.hand, self.obj, cfg.energy)
-        self.init = GraspInitializer(self.hand, self.obj, cfg.grasp_type, cfg.n_contacts, cfg.init)
+        self.init = GraspInitializer(self.hand, self.obj, self.hand.grasp_mask(cfg.grasp_type), cfg.n_contacts,
+                                     cfg.init)
         self.frozen_q = self.init.frozen  # (D,) joints the grasp type keeps at the open pose
         self.frozen_dims = HandPose.frozen_dims(self.frozen_q)
         self.gauge = PenetrationGauge(self.hand, self.obj)
@@ -198,9 +203,9 @@ class GraspSynthesizer:
         out: dict = {}
         if self.obj.source_path is not None:
             out["object"] = _file_input(self.obj.source_path)
-        out["hand_spec"] = _file_input(self.hand.spec.yaml_path)
+        out["hand_spec"] = spec_record(self.spec)
         out["hand_model"] = _file_input(self.hand.model_path)
-        assets = self.hand.asset_files()
+        assets = self.hand.export.asset_files()
         h = hashlib.sha256()
         for name, path in assets:
             h.update(f"{name}\0{sha256_file(path)}\n".encode())
@@ -293,7 +298,8 @@ def synthesize(
         # free joint, couplings as equalities), so a simulator needs no graspsmith code.
         hand_path = run_dir / HAND_MODEL_FILE
         if not hand_path.exists():
-            syn.hand.write_mujoco_xml(hand_path, assets_dir=HAND_ASSETS_DIR)
+            syn.hand.export.write_xml(hand_path, assets_dir=HAND_ASSETS_DIR)
+        store_hand_spec(syn.spec, run_dir)  # evaluation rebuilds exactly this hand
         hand_file = HAND_MODEL_FILE
     done: dict[int, GraspSet] = {}
     todo: list[_BatchJob] = []

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 
 from graspsmith import validation as check
-from graspsmith.grasp_types import GRASP_TYPES
+from graspsmith.grasp_types import check_grasp_type
 from graspsmith.rigid.energy.total_cfg import GraspEnergyCfg
 from graspsmith.rigid.optimize.init_cfg import InitCfg
 from graspsmith.rigid.optimize.mala_cfg import MalaCfg
@@ -50,7 +50,7 @@ class SynthesisCfg:
     refine: RefineCfg = field(default_factory=RefineCfg)
 
     def __post_init__(self) -> None:
-        check.one_of("grasp_type", self.grasp_type, GRASP_TYPES)
+        check_grasp_type(self.grasp_type)
         check.int_at_least("num_grasps", self.num_grasps, 1)
         check.int_at_least("batch_size (MALA* needs batch statistics)", self.batch_size, 2)
         check.int_at_least("n_contacts", self.n_contacts, 1)

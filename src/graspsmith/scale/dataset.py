@@ -195,6 +195,21 @@ def share_hand_assets(dataset: Path, run_dir: Path) -> int:
     return saved
 
 
+def check_hands(cfg: DatasetCfg) -> None:
+    """Every hand of ``cfg`` exists and its spec supports every grasp type (before any unit).
+
+    Raises:
+        UnknownHandError, HandModelError: a hand that is not registered or has an invalid
+            spec. ConfigError: a grasp type the hand's spec does not list.
+    """
+    from graspsmith.hands.registry import hand_spec
+
+    for hand in cfg.hands:
+        spec = hand_spec(hand)
+        for gt in cfg.grasp_types:
+            spec.check_grasp_type(gt)
+
+
 def open_or_create(out: str | os.PathLike, cfg: DatasetCfg) -> tuple[Path, Catalog]:
     """Create ``out`` (or re-open it for the same ``cfg``) and plan its units in the catalog.
 
@@ -235,6 +250,7 @@ def run_dataset(cfg: DatasetCfg, out: str | os.PathLike, *, workers: int | None 
     if max_retries < 0:
         raise ConfigError(f"max_retries must be >= 0, got {max_retries}")
     t0 = time.perf_counter()
+    check_hands(cfg)
     path, cat = open_or_create(out, cfg)
     with cat:
         specs = {u.key: u for u in cfg.units()}
@@ -310,5 +326,5 @@ def dataset_summary(out: str | os.PathLike) -> CatalogSummary:
         return cat.summary()
 
 
-__all__ = ["DEFAULT_MAX_RETRIES", "SHARED_ASSETS_DIR", "DatasetResult", "dataset_summary",
+__all__ = ["DEFAULT_MAX_RETRIES", "SHARED_ASSETS_DIR", "DatasetResult", "check_hands", "dataset_summary",
            "open_or_create", "run_dataset", "run_unit", "share_hand_assets"]

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 from graspsmith import validation as check
 from graspsmith.errors import ConfigError
-from graspsmith.grasp_types import GRASP_TYPES
+from graspsmith.grasp_types import check_grasp_type
 from graspsmith.rigid.evaluate.evaluate_cfg import EvaluateCfg, ProtocolCfg
 from graspsmith.rigid.synthesize_cfg import SynthesisCfg
 
@@ -71,7 +71,7 @@ class DatasetCfg:
             if len(set(value)) != len(value):
                 raise ConfigError(f"{name} repeat: {list(value)}")
         for gt in self.grasp_types:
-            check.one_of("grasp_type", gt, GRASP_TYPES)
+            check_grasp_type(gt)
         check.int_at_least("grasps_per_object", self.grasps_per_object, 1)
         check.int_at_least("grasps_per_unit", self.grasps_per_unit, 1)
 

@@ -13,6 +13,7 @@ contact_links:
   middle_proximal: 6
   middle_intermediate: 8
 grasp_types:
+  power: all
   precision: [thumb_distal, index_intermediate, middle_intermediate]
   pinch: [thumb_distal, index_intermediate]
 fingers:

@@ -29,7 +29,7 @@ def setup():
     hand = load_hand("allegro", tensor_cfg=F64)
     obj = load_object(BOX, tensor_cfg=F64)
     energy = GraspEnergy(hand, obj, GraspEnergyCfg(n_object_points=256))
-    init = GraspInitializer(hand, obj, "power", 12)
+    init = GraspInitializer(hand, obj, hand.grasp_mask("power"), 12)
     pose, idx = init.sample(4, torch.Generator().manual_seed(0))
     # pull the hands onto the object so that every term is active
     pose = HandPose(pose.translation * 0.55, pose.rot6d, pose.q)

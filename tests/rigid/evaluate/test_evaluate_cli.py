@@ -17,7 +17,8 @@ from graspsmith.rigid.synthesize_cfg import SynthesisCfg
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("runs") / "gripper"
-    cfg = SynthesisCfg(hand="robotiq_2f85", object="primitive:box:x=0.05,y=0.04,z=0.06", num_grasps=3,
+    cfg = SynthesisCfg(hand="robotiq_2f85", grasp_type="precision", object="primitive:box:x=0.05,y=0.04,z=0.06",
+                       num_grasps=3,
                        batch_size=3, n_contacts=4, mala=MalaCfg(n_steps=30, reset_period=10, no_reset_window=10),
                        refine=RefineCfg(n_steps=5))
     synthesize(cfg, out=out)

@@ -40,7 +40,7 @@ def _scene(gripper, tmp_path, half_x: float, proto: ProtocolCfg):
     obj = load_object(f"primitive:box:x={2 * half_x},y=0.04,z=0.05")
     dec = convex_decomposition(obj.mesh, cache_dir=tmp_path)
     assert dec.method == "hull" and len(dec.pieces) == 1
-    return build_scene(xml, tuple(hand.joint_names), dec, proto, servo_for(hand.name))
+    return build_scene(xml, tuple(hand.joint_names), dec, proto, servo_for(hand.spec))
 
 
 @pytest.mark.parametrize("name", ["graspqp", "dexgraspbench"])
@@ -88,7 +88,7 @@ def _hand_with_far_object(name: str, tmp_path, hand_q):
     hand.write_mujoco_xml(xml)
     obj = load_object("primitive:sphere:r=0.02")
     dec = convex_decomposition(obj.mesh, cache_dir=tmp_path)
-    scene = build_scene(xml, tuple(hand.joint_names), dec, ProtocolCfg.graspqp(), servo_for(name))
+    scene = build_scene(xml, tuple(hand.joint_names), dec, ProtocolCfg.graspqp(), servo_for(hand.spec))
     m, d = scene.model, scene.data
     mujoco.mj_resetData(m, d)
     q = hand.default_q if hand_q is None else hand_q

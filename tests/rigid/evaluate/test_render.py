@@ -39,7 +39,7 @@ def box_scene(tmp_path_factory):
     xml = hand.write_mujoco_xml(tmp / "hand_model.xml")
     obj = load_object(BOX)
     dec = convex_decomposition(obj.mesh, cache_dir=tmp / "convex")
-    scene = build_scene(xml, hand.joint_names, dec, ProtocolCfg.named("graspqp"), servo_for(HAND))
+    scene = build_scene(xml, hand.joint_names, dec, ProtocolCfg.named("graspqp"), servo_for(hand.spec))
     m, d = scene.model, scene.data
     hm = hand.mj_model
     full = hand.to_mujoco_qpos(np.array([[0.3]]))[0]  # couplings applied

@@ -18,6 +18,7 @@ contact_links:
   pinky_L1: 8
   pinky_L2: 8
 grasp_types:
+  power: all
   precision: [index_L2, middle_L2, thumb_L2]
   pinch: [index_L2, thumb_L2]
 fingers:
@@ -55,3 +56,12 @@ palm:
   up: [0.0, 0.0, 1.0]          # towards the fingers
 spheres_per_link: 4
 surface_points_per_link: 48
+dof: 10
+# Evaluation servos (`rigid evaluate`, docs/hands.md): one position servo per independent
+# joint. Torque limits follow the GraspQP reference's own evaluation (its Isaac Lab drives)
+# where it states them, else the hand's data sheet or its model's actuator ranges. kp is the
+# stiffest that MuJoCo integrates stably on these light, armature-free finger links at a 2 ms
+# step (kp 100, the reference's Isaac stiffness, diverges); with the 1 cm squeeze the servo
+# saturates at the torque limit.
+# Psyonic Ability: ~1 N m at the finger motors.
+servo: {kp: 10.0, kv: 0.1, force_limit: 1.0}

@@ -17,6 +17,7 @@ contact_links:
   th_px: 8
   th_ds: 12
 grasp_types:
+  power: all
   precision: [if_ds, mf_ds, th_ds]
   pinch: [if_ds, th_ds]
 fingers:
@@ -59,3 +60,12 @@ palm:
   up: [1.0, 0.0, 0.0]              # towards the fingers
 spheres_per_link: 4
 surface_points_per_link: 48
+dof: 16
+# Evaluation servos (`rigid evaluate`, docs/hands.md): one position servo per independent
+# joint. Torque limits follow the GraspQP reference's own evaluation (its Isaac Lab drives)
+# where it states them, else the hand's data sheet or its model's actuator ranges. kp is the
+# stiffest that MuJoCo integrates stably on these light, armature-free finger links at a 2 ms
+# step (kp 100, the reference's Isaac stiffness, diverges); with the 1 cm squeeze the servo
+# saturates at the torque limit.
+# LEAP: Dynamixel XC330-M288 stall torque ~0.9 N m.
+servo: {kp: 10.0, kv: 0.1, force_limit: 0.9}

@@ -15,6 +15,7 @@ contact_links:
   right_outer_knuckle: 4
   right_inner_finger: 16
 grasp_types:
+  power: all
   precision: [left_inner_finger, right_inner_finger]
   pinch: [left_inner_finger, right_inner_finger]
 fingers:
@@ -31,3 +32,12 @@ palm:
   up: [0.0, 1.0, 0.0]
 spheres_per_link: 4
 surface_points_per_link: 48
+dof: 1
+# Evaluation servos (`rigid evaluate`, docs/hands.md): one position servo per independent
+# joint. Torque limits follow the GraspQP reference's own evaluation (its Isaac Lab drives)
+# where it states them, else the hand's data sheet or its model's actuator ranges. kp is the
+# stiffest that MuJoCo integrates stably on these light, armature-free finger links at a 2 ms
+# step (kp 100, the reference's Isaac stiffness, diverges); with the 1 cm squeeze the servo
+# saturates at the torque limit.
+# Robotiq grippers: driver-joint torques giving tens of N at the pads.
+servo: {kp: 20.0, kv: 0.5, force_limit: 5.0}

@@ -13,6 +13,8 @@ contact_links:
   left_pad: 16
   right_follower: 4
   right_pad: 16
+# No power type: a 2F-85 "power" grasp would press the object against the base
+# between the pads; add `power: all` here to allow it.
 grasp_types:
   precision: [left_pad, right_pad]
   pinch: [left_pad, right_pad]
@@ -27,3 +29,12 @@ palm:
   up: [0.0, 1.0, 0.0]
 spheres_per_link: 4
 surface_points_per_link: 48
+dof: 1
+# Evaluation servos (`rigid evaluate`, docs/hands.md): one position servo per independent
+# joint. Torque limits follow the GraspQP reference's own evaluation (its Isaac Lab drives)
+# where it states them, else the hand's data sheet or its model's actuator ranges. kp is the
+# stiffest that MuJoCo integrates stably on these light, armature-free finger links at a 2 ms
+# step (kp 100, the reference's Isaac stiffness, diverges); with the 1 cm squeeze the servo
+# saturates at the torque limit.
+# Robotiq grippers: driver-joint torques giving tens of N at the pads.
+servo: {kp: 20.0, kv: 0.5, force_limit: 5.0}

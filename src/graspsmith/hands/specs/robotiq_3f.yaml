@@ -35,6 +35,7 @@ contact_links:
   finger_middle_link_2: 8
   finger_middle_link_3: 12
 grasp_types:
+  power: all
   precision: [finger_1_link_3, finger_2_link_3, finger_middle_link_3]
   pinch: [finger_1_link_3, finger_middle_link_3]
 fingers:
@@ -62,3 +63,12 @@ palm:
   up: [1.0, 0.0, 0.0]         # towards the middle (thumb-like) finger
 spheres_per_link: 4
 surface_points_per_link: 48
+dof: 10
+# Evaluation servos (`rigid evaluate`, docs/hands.md): one position servo per independent
+# joint. Torque limits follow the GraspQP reference's own evaluation (its Isaac Lab drives)
+# where it states them, else the hand's data sheet or its model's actuator ranges. kp is the
+# stiffest that MuJoCo integrates stably on these light, armature-free finger links at a 2 ms
+# step (kp 100, the reference's Isaac stiffness, diverges); with the 1 cm squeeze the servo
+# saturates at the torque limit.
+# Robotiq 3F: 2 N m per joint.
+servo: {kp: 10.0, kv: 0.3, force_limit: 2.0}

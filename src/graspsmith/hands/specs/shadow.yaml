@@ -26,6 +26,7 @@ contact_links:
   rh_thmiddle: 4
   rh_thdistal: 8
 grasp_types:
+  power: all
   precision: [rh_ffdistal, rh_mfdistal, rh_thdistal]
   pinch: [rh_ffdistal, rh_thdistal]
 fingers:
@@ -84,3 +85,13 @@ palm:
   up: [0.0, 0.0, 1.0]             # towards the fingers
 spheres_per_link: 4
 surface_points_per_link: 48
+dof: 18
+# Evaluation servos (`rigid evaluate`, docs/hands.md): one position servo per independent
+# joint. Torque limits follow the GraspQP reference's own evaluation (its Isaac Lab drives)
+# where it states them, else the hand's data sheet or its model's actuator ranges. kp is the
+# stiffest that MuJoCo integrates stably on these light, armature-free finger links at a 2 ms
+# step (kp 100, the reference's Isaac stiffness, diverges); with the 1 cm squeeze the servo
+# saturates at the torque limit.
+# Shadow: 2 N m per joint (its model's actuators allow 1-3 N m; the reference's Isaac
+# drives 0.72-4.8 N m).
+servo: {kp: 10.0, kv: 0.1, force_limit: 2.0}

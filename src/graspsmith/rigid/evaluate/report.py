@@ -31,7 +31,7 @@ def write_pictures(report) -> list[Path]:
             the system packages).
     """
     from graspsmith.objects import load_object
-    from graspsmith.rigid.evaluate.evaluate_cfg import ProtocolCfg, ServoCfg, servo_for
+    from graspsmith.rigid.evaluate.evaluate_cfg import ProtocolCfg, ServoCfg
     from graspsmith.rigid.evaluate.object_collision import convex_decomposition
     from graspsmith.rigid.evaluate.render import (
         ReportSection,
@@ -43,6 +43,7 @@ def write_pictures(report) -> list[Path]:
     )
     from graspsmith.rigid.evaluate.runner import _object_spec, grasp_inputs, load_run
     from graspsmith.rigid.evaluate.scene import build_scene
+    from graspsmith.rigid.run_hand import run_hand_spec
 
     out = Path(report.out_dir)
     img_dir = out / "images"
@@ -66,9 +67,9 @@ def write_pictures(report) -> list[Path]:
         n = min(MAX_TILES, gs.n_grasps)
         obj = load_object(_object_spec(gs), scale=gs.object_scale)
         dec = convex_decomposition(obj.mesh, cfg_doc["coacd_threshold"], cfg_doc["convex_tolerance"])
-        servo = ServoCfg(**cfg_doc["servo_override"]) if cfg_doc["servo_override"] else servo_for(gs.hand_name)
+        servo = ServoCfg(**metrics["servos"][gs.hand_name])  # the servo the trials used
         scene = build_scene(run.hand_xml, gs.joint_names, dec, ProtocolCfg.graspqp(), servo)
-        inputs = grasp_inputs(gs)[:n]
+        inputs = grasp_inputs(gs, run_hand_spec(run.path, gs.hand_name))[:n]
         success = [bool(by_id[g.grasp_id]["success"]) if g.grasp_id in by_id else None for g in inputs]
         grid = write_grasp_grid(img_dir / f"grid_{run.key}.png", scene, inputs, success=success,
                                 contact_points=gs.contact_points[:n], contact_normals=gs.contact_normals[:n])

@@ -25,7 +25,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -34,6 +34,10 @@ from graspsmith.data.grasp_format import GraspSet, read_grasp_set
 from graspsmith.errors import GraspsmithError, StoreError
 from graspsmith.rigid.evaluate.evaluate_cfg import EvaluateCfg, ProtocolCfg, ServoCfg, servo_for
 from graspsmith.rigid.evaluate.trial import DIRECTIONS, GraspInput, TrialResult
+from graspsmith.rigid.run_hand import run_hand_spec
+
+if TYPE_CHECKING:
+    from graspsmith.hands.spec import HandSpec
 
 log = logging.getLogger(__name__)
 
@@ -92,18 +96,21 @@ def _object_spec(gs: GraspSet) -> str:
     return gs.object_source
 
 
-def grasp_inputs(gs: GraspSet) -> list[GraspInput]:
-    """The trial inputs of every grasp; the stored pregrasp and squeeze (since graspsmith
-    0.2), or, for older files, computed now with the registered hand.
+def grasp_inputs(gs: GraspSet, spec: HandSpec | None = None) -> list[GraspInput]:
+    """The trial inputs of every grasp; the stored pregrasp and squeeze, or, for older
+    files, computed now with the hand of ``spec`` (the run's stored spec).
 
     Raises:
-        StoreError: the stages are not stored and the hand is not registered.
+        StoreError: the stages are not stored and no spec is given or it cannot be built.
     """
     names = gs.mujoco_joint_names
     pre, sq = gs.pregrasp_joint_values, gs.squeeze_joint_values
     pre_qpos = gs.pregrasp_mujoco_qpos
     if pre is None or sq is None or pre_qpos is None:
-        pre, sq, pre_qpos = _compute_stages(gs)
+        if spec is None:
+            raise StoreError(f"the grasps of hand {gs.hand_name!r} store no pregrasp/squeeze; the hand's "
+                             "spec is needed to compute them")
+        pre, sq, pre_qpos = _compute_stages(gs, spec)
     return [
         GraspInput(int(gs.grasp_ids[i]), np.asarray(gs.translation[i], dtype=np.float64),
                    np.asarray(gs.quaternion_wxyz[i], dtype=np.float64),
@@ -115,24 +122,29 @@ def grasp_inputs(gs: GraspSet) -> list[GraspInput]:
     ]
 
 
-def _compute_stages(gs: GraspSet) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _run_hand(spec: HandSpec, what: str):
+    """The hand of a run's stored spec, in float64 (errors say what it was needed for)."""
+    from graspsmith.hands import hand_from_spec
+
+    try:
+        return hand_from_spec(spec, tensor_cfg=_cfg64())
+    except GraspsmithError as exc:
+        raise StoreError(f"hand {spec.name!r} ({spec.yaml_path}) cannot be built to {what}: {exc}") from exc
+
+
+def _compute_stages(gs: GraspSet, spec: HandSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     import torch
 
     from graspsmith.geometry.rotations import quat_to_matrix
-    from graspsmith.hands import load_hand
     from graspsmith.rigid.stages import grasp_stages
 
-    try:
-        hand = load_hand(gs.hand_name, tensor_cfg=_cfg64())
-    except GraspsmithError as exc:
-        raise StoreError(f"the grasps of hand {gs.hand_name!r} store no pregrasp/squeeze (written "
-                         f"before graspsmith 0.2) and the hand cannot be loaded to compute them: {exc}") from exc
+    hand = _run_hand(spec, "compute the pregrasp/squeeze its grasps do not store")
     f = torch.float64
     t = torch.tensor(gs.translation, dtype=f)
     R = quat_to_matrix(torch.tensor(gs.quaternion_wxyz, dtype=f))
     q = torch.tensor(gs.joint_values, dtype=f)
     st = grasp_stages(hand, t, R, q, torch.tensor(gs.contact_indices),
-                      torch.tensor(gs.contact_normals, dtype=f), hand.frozen_joint_mask(gs.grasp_type))
+                      torch.tensor(gs.contact_normals, dtype=f), hand.grasp_mask(gs.grasp_type).frozen_joints)
     return (st.pregrasp.numpy(), st.squeeze.numpy(), hand.to_mujoco_qpos(st.pregrasp))
 
 
@@ -144,18 +156,17 @@ def _cfg64():
     return TensorCfg(dtype=torch.float64)
 
 
-def _max_penetration(gs: GraspSet) -> np.ndarray:
-    """D per grasp [m]: stored (since graspsmith 0.2) or measured now."""
+def _max_penetration(gs: GraspSet, spec: HandSpec) -> np.ndarray:
+    """D per grasp [m]: stored, or measured now with the hand of the run's ``spec``."""
     if gs.max_penetration is not None:
         return np.asarray(gs.max_penetration, dtype=np.float64)
     import torch
 
     from graspsmith.geometry.rotations import quat_to_matrix
-    from graspsmith.hands import load_hand
     from graspsmith.objects import load_object
     from graspsmith.rigid.penetration_depth import PenetrationGauge
 
-    hand = load_hand(gs.hand_name, tensor_cfg=_cfg64())
+    hand = _run_hand(spec, "measure the penetration its grasps do not store")
     obj = load_object(_object_spec(gs), scale=gs.object_scale, tensor_cfg=_cfg64())
     f = torch.float64
     return PenetrationGauge(hand, obj)(torch.tensor(gs.translation, dtype=f),
@@ -260,6 +271,8 @@ def evaluate_runs(run_dirs: list[str | os.PathLike], out: str | os.PathLike, cfg
     if not run_dirs:
         raise StoreError("no run directory given")
     runs = [load_run(p, f"{i:02d}_{Path(p).resolve().name}") for i, p in enumerate(run_dirs)]
+    specs = {r.key: run_hand_spec(r.path, r.grasps.hand_name) for r in runs}
+    joint_limits = _joint_limits(runs, specs)  # builds each run's hand: a misfit stops here
     fingerprint = {"evaluate": cfg.to_dict(),
                    "runs": [{"path": str(r.path.resolve()), "grasps_sha256": r.digest} for r in runs]}
     out_dir, _ = prepare_run_dir(out, fingerprint, "rigid.evaluate")
@@ -273,7 +286,7 @@ def evaluate_runs(run_dirs: list[str | os.PathLike], out: str | os.PathLike, cfg
     if progress_total is not None:
         progress_total(sum(r.grasps.n_grasps for r, _ in todo))
     for r, p in todo:
-        _evaluate_unit(r, p, cfg, trials_dir / f"{r.key}__{p.name}.json", progress)
+        _evaluate_unit(r, specs[r.key], p, cfg, trials_dir / f"{r.key}__{p.name}.json", progress)
     rows: list[dict] = []
     objects: dict[str, dict] = {}
     for r, p in units:
@@ -289,11 +302,10 @@ def evaluate_runs(run_dirs: list[str | os.PathLike], out: str | os.PathLike, cfg
                   "object": r.grasps.object_id, "grasp_type": r.grasps.grasp_type,
                   "n_grasps": r.grasps.n_grasps, "grasps_sha256": r.digest} for r in runs],
         "objects": objects,
-        "servos": {r.grasps.hand_name: dataclasses.asdict(cfg.servo_override or servo_for(r.grasps.hand_name))
+        "servos": {r.grasps.hand_name: dataclasses.asdict(cfg.servo_override or servo_for(specs[r.key]))
                    for r in runs},
         "protocols": {},
     }
-    joint_limits = _joint_limits(runs)
     for p in cfg.protocols:
         sel = [row for row in rows if row["protocol"] == p.name]
         table = {
@@ -317,23 +329,32 @@ def evaluate_runs(run_dirs: list[str | os.PathLike], out: str | os.PathLike, cfg
     return EvaluationReport(out_dir, metrics, rows, len(todo), len(units) - len(todo), time.perf_counter() - t0)
 
 
-def _joint_limits(runs: list[RunInput]) -> dict:
-    out = {}
-    for r in runs:
-        name = r.grasps.hand_name
-        if name in out:
-            continue
-        try:
-            from graspsmith.hands import load_hand
+def _joint_limits(runs: list[RunInput], specs: dict[str, HandSpec]) -> dict:
+    """hand name -> (D, 2) joint limits [rad or m] of the runs' own hands (joint entropy).
 
-            h = load_hand(name)
-            out[name] = np.stack([h.lower.double().numpy(), h.upper.double().numpy()], axis=1)
-        except GraspsmithError:
-            pass  # a user hand that is not registered: its joint entropy is reported as null
+    Raises:
+        StoreError: two runs name the same hand with different specs (their grasps cannot
+            be pooled under one name), or a hand cannot be built.
+    """
+    out: dict[str, np.ndarray] = {}
+    seen: dict[str, HandSpec] = {}
+    for r in runs:
+        spec, name = specs[r.key], r.grasps.hand_name
+        if name in seen:
+            if seen[name] != spec:  # content and model folder (not where the copy lies)
+                raise StoreError(f"runs {seen[name].yaml_path.parent} and {r.path} both name hand {name!r} "
+                                 "with different specs; evaluate them separately")
+            continue
+        seen[name] = spec
+        h = _run_hand(spec, "read its joint limits")
+        if tuple(h.joint_names) != tuple(r.grasps.joint_names):
+            raise StoreError(f"{r.path}: hand {name!r} ({spec.yaml_path}) has the joints {h.joint_names}, "
+                             f"the run's grasps {list(r.grasps.joint_names)}")
+        out[name] = np.stack([h.lower.double().numpy(), h.upper.double().numpy()], axis=1)
     return out
 
 
-def _evaluate_unit(run: RunInput, proto: ProtocolCfg, cfg: EvaluateCfg, path: Path,
+def _evaluate_unit(run: RunInput, spec: HandSpec, proto: ProtocolCfg, cfg: EvaluateCfg, path: Path,
                    progress: ProgressFn | None) -> None:
     """Evaluate one run under one protocol and write its unit file."""
     from graspsmith.objects import load_object
@@ -343,9 +364,9 @@ def _evaluate_unit(run: RunInput, proto: ProtocolCfg, cfg: EvaluateCfg, path: Pa
     obj_spec = _object_spec(gs)
     obj = load_object(obj_spec, scale=gs.object_scale)
     dec = convex_decomposition(obj.mesh, cfg.coacd_threshold, cfg.convex_tolerance)  # cached for workers
-    servo = cfg.servo_override or servo_for(gs.hand_name)
-    inputs = grasp_inputs(gs)
-    depth = _max_penetration(gs)
+    servo = cfg.servo_override or servo_for(spec)
+    inputs = grasp_inputs(gs, spec)
+    depth = _max_penetration(gs, spec)
     n_chunks = max(1, min(len(inputs), cfg.workers * 4))
     chunks = [inputs[i::n_chunks] for i in range(n_chunks)]
     tasks = [(run.path, gs.joint_names, obj_spec, gs.object_scale, proto, servo, cfg, c) for c in chunks if c]

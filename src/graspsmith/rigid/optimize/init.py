@@ -22,6 +22,7 @@ from graspsmith.rigid.optimize.init_cfg import InitCfg
 from graspsmith.rigid.pose import HandPose
 
 if TYPE_CHECKING:
+    from graspsmith.hands.grasp_mask import GraspMask
     from graspsmith.hands.model import HandModel
     from graspsmith.objects.object_model import ObjectModel
 
@@ -32,14 +33,14 @@ class GraspInitializer:
     Args:
         hand: the hand.
         obj: the object (same device/dtype as the hand).
-        grasp_type: ``"power"``, ``"precision"`` or ``"pinch"``.
+        mask: the grasp type's candidates and frozen joints (``hand.grasp_mask(type)``).
         n_contacts: contacts per grasp (C).
         cfg: initialisation settings.
     """
 
-    def __init__(self, hand: HandModel, obj: ObjectModel, grasp_type: str, n_contacts: int, cfg: InitCfg | None = None) -> None:
+    def __init__(self, hand: HandModel, obj: ObjectModel, mask: GraspMask, n_contacts: int,
+                 cfg: InitCfg | None = None) -> None:
         self.hand, self.obj, self.cfg = hand, obj, cfg or InitCfg()
-        self.grasp_type = grasp_type
         self.n_contacts = n_contacts
         kw: dict[str, Any] = {"dtype": hand.lower.dtype, "device": hand.lower.device}
         self.kw = kw
@@ -50,14 +51,14 @@ class GraspInitializer:
         )
         hull.fix_normals()
         self.hull = hull
-        self.allowed = torch.nonzero(hand.candidate_mask(grasp_type), as_tuple=False).flatten()
+        self.allowed = mask.allowed
         if n_contacts > len(self.allowed):
             raise ConfigError(
                 f"{n_contacts} contacts per grasp exceed the {len(self.allowed)} contact "
-                f"candidates of hand {hand.name!r} for {grasp_type!r} grasps; use at most "
+                f"candidates of hand {hand.name!r} for {mask.grasp_type!r} grasps; use at most "
                 f"{len(self.allowed)}"
             )
-        self.frozen = hand.frozen_joint_mask(grasp_type)
+        self.frozen = mask.frozen_joints
         # Palm frame in the hand root frame at the default joint pose.
         eye = torch.eye(3, **kw).unsqueeze(0)
         fk = hand.forward_kinematics(torch.zeros(1, 3, **kw), eye, hand.default_q.unsqueeze(0))
