@@ -25,7 +25,7 @@ class TinyDataset:
         objs = tmp / "objects.txt"
         objs.write_text("# primitives\n" + "\n".join(objects or self.objects) + "\n")
         return ["rigid", "dataset", "--objects", str(objs), "--hands", ",".join(self.hands),
-                "--grasp-types", "power", "--grasps-per-object", "4", "--batch-size", "4",
+                "--grasp-types", "precision", "--grasps-per-object", "4", "--batch-size", "4",
                 "--steps", str(steps), "--refine-steps", "2", "--out", str(out), "--workers", "2",
                 "--no-progress"]
 

@@ -322,8 +322,8 @@ def test_no_address_is_a_local_instance_whatever_ray_address_says(tmp_path, monk
 
     monkeypatch.setenv("RAY_ADDRESS", f"127.0.0.1:{_free_ports(1)[0]}")
     monkeypatch.setattr(ds, "_ray_unit", _fake_success())
-    cfg = DatasetCfg(objects=("primitive:box",), hands=("robotiq_2f85",), grasps_per_object=4,
-                     grasps_per_unit=4)
+    cfg = DatasetCfg(objects=("primitive:box",), hands=("robotiq_2f85",), grasp_types=("precision",),
+                     grasps_per_object=4, grasps_per_unit=4)
     res = ds.run_dataset(cfg, tmp_path / "D", workers=1)
     with Catalog.open(tmp_path / "D") as cat:
         (u,) = cat.units()

@@ -51,7 +51,7 @@ def test_loader_reads_it_back(dataset, tiny, tmp_path):
     table = open_dataset(out)
     assert len(table) == 16
     assert set(table.records["hand"].tolist()) == set(tiny.hands)
-    sub = table.filter(hand="allegro", object="primitive:box", grasp_type="power")
+    sub = table.filter(hand="allegro", object="primitive:box", grasp_type="precision")
     assert len(sub) == 4 and set(sub.joint_names) == {"allegro"}
     assert all(q.shape == (len(sub.joint_names["allegro"]),) for q in sub.joint_values)
     np.testing.assert_array_equal(np.sort(sub.records["grasp_id"]), np.arange(4))
@@ -222,8 +222,8 @@ def test_a_killed_worker_is_retried_then_recorded(tmp_path, monkeypatch, max_ret
 
     (tmp_path / "marks").mkdir()
     monkeypatch.setattr(ds, "_ray_unit", _dies_once(str(tmp_path / "marks")))
-    cfg = DatasetCfg(objects=("primitive:box",), hands=("robotiq_2f85",), grasps_per_object=4,
-                     grasps_per_unit=4, base=SynthesisCfg(batch_size=4, mala=MalaCfg().for_steps(20),
+    cfg = DatasetCfg(objects=("primitive:box",), hands=("robotiq_2f85",), grasp_types=("precision",),
+                     grasps_per_object=4, grasps_per_unit=4, base=SynthesisCfg(batch_size=4, mala=MalaCfg().for_steps(20),
                                                           refine=RefineCfg(n_steps=2)))
     res = ds.run_dataset(cfg, tmp_path / "D", workers=2, max_retries=max_retries)
     with Catalog.open(tmp_path / "D") as cat:
