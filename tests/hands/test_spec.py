@@ -137,3 +137,54 @@ def test_dorsal_cutoff_null_keeps_all_sides(tmp_path):
     raw["dorsal_cutoff"] = 3
     with pytest.raises(HandModelError, match="dorsal_cutoff"):
         load_hand_spec(_write(tmp_path, raw, "bad_cutoff.yaml"))
+
+
+@pytest.mark.parametrize(
+    ("edit", "field"),
+    [
+        (lambda r: r.__setitem__("servo", {"kp": 10, "torque": 2}), "servo.torque"),
+        (lambda r: r.__setitem__("servo", {"kp": 10, "force_limit": -1}), "servo.force_limit"),
+        (lambda r: r.__setitem__("servo", {"kp": "stiff"}), "servo.kp"),
+        (lambda r: r.__setitem__("grasp_types", {"tripod": "all"}), "grasp_types.tripod"),
+        (lambda r: r.__setitem__("grasp_types", {"power": "everything"}), "grasp_types.power"),
+        (lambda r: r.__setitem__("grasp_types", {}), "grasp_types"),
+        (lambda r: r.__setitem__("dof", "sixteen"), "dof"),
+    ],
+)
+def test_broken_hand_data_names_file_and_field(tmp_path, edit, field):
+    raw = _allegro_raw()
+    edit(raw)
+    p = _write(tmp_path, raw)
+    with pytest.raises(HandModelError) as exc:
+        load_hand_spec(p)
+    assert str(p) in str(exc.value) and field in str(exc.value)
+
+
+def test_servo_of_the_spec_or_the_default_with_a_warning(tmp_path, caplog):
+    from graspsmith.rigid.evaluate.evaluate_cfg import ServoCfg, servo_for
+
+    allegro = load_hand_spec(ALLEGRO_YAML)
+    assert servo_for(allegro) == ServoCfg(kp=10.0, kv=0.1, force_limit=1.6)  # as before the move
+    raw = _allegro_raw()
+    del raw["servo"]
+    bare = load_hand_spec(_write(tmp_path, raw))
+    assert servo_for(bare) == ServoCfg()
+    assert "states no servo limits" in caplog.text and str(bare.yaml_path) in caplog.text
+
+
+def test_stated_dof_is_checked_when_built(tmp_path):
+    raw = _allegro_raw()
+    raw["dof"] = 15
+    p = _write(tmp_path, raw, "allegro_dof.yaml")
+    with pytest.raises(HandModelError, match="field 'dof': the spec states 15, the built hand has 16"):
+        load_hand(p)
+
+
+def test_unsupported_and_unknown_grasp_types_are_one_error_type():
+    spec = load_hand_spec(SPEC_DIR / "robotiq_2f85.yaml")
+    assert spec.supported_grasp_types == ("precision", "pinch") and spec.default_grasp_type == "precision"
+    with pytest.raises(ConfigError, match="does not support 'power'"):
+        spec.check_grasp_type("power")
+    with pytest.raises(ConfigError, match="did you mean 'pinch'"):
+        spec.check_grasp_type("pintch")
+    assert load_hand_spec(ALLEGRO_YAML).default_grasp_type == "power"

@@ -77,7 +77,7 @@ def check_object(value: str) -> None:
         return
     if p.is_dir():
         raise ConfigError(f"--object {value!r} is a directory; one object is one mesh file "
-                          "(for a folder of meshes use `graspsmith rigid dataset --objects DIR`)")
+                          "(for every mesh of a folder use `graspsmith rigid dataset` with --objects DIR)")
     parent = p.parent if str(p.parent) else Path(".")
     hint = ""
     if parent.is_dir():
