@@ -57,4 +57,4 @@ def test_hands_is_fast_and_imports_no_torch():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     wall = time.perf_counter() - t0
     assert out == ["0", "False", "False"], out
-    assert wall < 10.0  # about 0.3 s on an idle machine (docs/hands.md); generous for a loaded one
+    assert wall < 10.0  # measured 0.75-0.80 s at a load average of 8-10 on 2 cores; generous here

@@ -35,13 +35,14 @@ class SynthesisBar:
         """The progress callback of :func:`graspsmith.rigid.synthesize.synthesize`."""
         if self.disable:
             return
+        phase = self.sampler if st.step <= self.n_sampler else "refine"
         if self._bar is None:
             from tqdm import tqdm
 
-            self._bar = tqdm(total=self.total, unit="step", file=sys.stderr, bar_format=_NO_ETA,
+            self._bar = tqdm(total=self.total, desc=phase, unit="step", file=sys.stderr, bar_format=_NO_ETA,
                              dynamic_ncols=True)
+            self._phase = phase
         bar = self._bar
-        phase = self.sampler if st.step <= self.n_sampler else "refine"
         if phase != self._phase:
             self._phase = phase
             bar.set_description(phase, refresh=False)
