@@ -54,6 +54,13 @@ def _allegro_raw() -> dict:
         (lambda r: r.__setitem__("colour", "red"), "colour"),
         (lambda r: r["default_q"].__setitem__("ffj1", "bent"), "default_q.ffj1"),
         (lambda r: r.__setitem__("couplings", [{"joint": "ffj3"}]), "couplings[0]"),
+        (lambda r: r.__setitem__("servo", {"kp": 10, "torque": 2}), "servo.torque"),
+        (lambda r: r.__setitem__("servo", {"kp": 10, "force_limit": -1}), "servo.force_limit"),
+        (lambda r: r.__setitem__("servo", {"kp": "stiff"}), "servo.kp"),
+        (lambda r: r.__setitem__("grasp_types", {"tripod": "all"}), "grasp_types.tripod"),
+        (lambda r: r.__setitem__("grasp_types", {"power": "everything"}), "grasp_types.power"),
+        (lambda r: r.__setitem__("grasp_types", {}), "grasp_types"),
+        (lambda r: r.__setitem__("dof", "sixteen"), "dof"),
     ],
 )
 def test_broken_yaml_names_file_and_field(tmp_path, edit, field):
@@ -137,27 +144,6 @@ def test_dorsal_cutoff_null_keeps_all_sides(tmp_path):
     raw["dorsal_cutoff"] = 3
     with pytest.raises(HandModelError, match="dorsal_cutoff"):
         load_hand_spec(_write(tmp_path, raw, "bad_cutoff.yaml"))
-
-
-@pytest.mark.parametrize(
-    ("edit", "field"),
-    [
-        (lambda r: r.__setitem__("servo", {"kp": 10, "torque": 2}), "servo.torque"),
-        (lambda r: r.__setitem__("servo", {"kp": 10, "force_limit": -1}), "servo.force_limit"),
-        (lambda r: r.__setitem__("servo", {"kp": "stiff"}), "servo.kp"),
-        (lambda r: r.__setitem__("grasp_types", {"tripod": "all"}), "grasp_types.tripod"),
-        (lambda r: r.__setitem__("grasp_types", {"power": "everything"}), "grasp_types.power"),
-        (lambda r: r.__setitem__("grasp_types", {}), "grasp_types"),
-        (lambda r: r.__setitem__("dof", "sixteen"), "dof"),
-    ],
-)
-def test_broken_hand_data_names_file_and_field(tmp_path, edit, field):
-    raw = _allegro_raw()
-    edit(raw)
-    p = _write(tmp_path, raw)
-    with pytest.raises(HandModelError) as exc:
-        load_hand_spec(p)
-    assert str(p) in str(exc.value) and field in str(exc.value)
 
 
 def test_servo_of_the_spec_or_the_default_with_a_warning(tmp_path, caplog):
