@@ -13,7 +13,10 @@ contact_links:
   left_pad: 16
   right_follower: 4
   right_pad: 16
+# Power: every contact link (the object may rest against the base between the pads), as
+# for the 2F-140 and the paper's Robotiq 2F row.
 grasp_types:
+  power: all
   precision: [left_pad, right_pad]
   pinch: [left_pad, right_pad]
 fingers:
@@ -27,3 +30,12 @@ palm:
   up: [0.0, 1.0, 0.0]
 spheres_per_link: 4
 surface_points_per_link: 48
+dof: 1
+# Evaluation servos (`rigid evaluate`, docs/hands.md): one position servo per independent
+# joint. Torque limits follow the GraspQP reference's own evaluation (its Isaac Lab drives)
+# where it states them, else the hand's data sheet or its model's actuator ranges. kp is the
+# stiffest that MuJoCo integrates stably on these light, armature-free finger links at a 2 ms
+# step (kp 100, the reference's Isaac stiffness, diverges); with the 1 cm squeeze the servo
+# saturates at the torque limit.
+# Robotiq grippers: driver-joint torques giving tens of N at the pads.
+servo: {kp: 20.0, kv: 0.5, force_limit: 5.0}
