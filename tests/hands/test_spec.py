@@ -166,8 +166,11 @@ def test_stated_dof_is_checked_when_built(tmp_path):
         load_hand(p)
 
 
-def test_unsupported_and_unknown_grasp_types_are_one_error_type():
-    spec = load_hand_spec(SPEC_DIR / "robotiq_2f85.yaml")
+def test_unsupported_and_unknown_grasp_types_are_one_error_type(tmp_path):
+    text = (SPEC_DIR / "robotiq_2f85.yaml").read_text()
+    assert "  power: all\n" in text
+    (tmp_path / "no_power.yaml").write_text(text.replace("  power: all\n", ""))
+    spec = load_hand_spec(tmp_path / "no_power.yaml")
     assert spec.supported_grasp_types == ("precision", "pinch") and spec.default_grasp_type == "precision"
     with pytest.raises(ConfigError, match="does not support 'power'"):
         spec.check_grasp_type("power")
