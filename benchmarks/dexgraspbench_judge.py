@@ -142,9 +142,10 @@ def main() -> None:
         print(json.dumps({k2: v for k2, v in res.items() if k2 != "per_grasp"}, indent=1), flush=True)
     doc = {"versions": versions, "command": " ".join(sys.argv), "date_utc": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
            "results": results}
-    (work / "judge.json").write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
+    out = work / f"judge_{'_'.join(r['hand'] for r in results)}.json"
+    out.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
     print(f"\nDexGraspBench {versions['commit'][:12]}, MuJoCo {versions['mujoco']} (its env), "
-          f"written {work / 'judge.json'}\n")
+          f"written {out}\n")
     print("| hand | N | DexGraspBench success | its penetration mean / max [mm] | FK residual max [mm] |"
           " ours graspqp | ours dexgraspbench | our D mean [mm] | agree (ours dgb vs its) |")
     print("|---|---|---|---|---|---|---|---|---|")
