@@ -95,7 +95,15 @@ def main() -> None:
         sys.exit(f"--ours needs one report per run: {len(args.ours)} reports for {len(args.runs)} runs")
 
     from graspsmith.data.export.dexgraspbench import export_run
+    from graspsmith.rigid.evaluate.evaluate_cfg import EvaluateCfg
+    from graspsmith.rigid.evaluate.object_collision import convex_decomposition
     from graspsmith.stats import format_rate
+
+    cfg = EvaluateCfg()  # the object's convex pieces exactly as `rigid evaluate` collides with them
+
+    def decompose(mesh):
+        dec = convex_decomposition(mesh, cfg.coacd_threshold, cfg.convex_tolerance)
+        return dec.pieces, dec.summary()
 
     checkout, work = args.checkout.resolve(), args.work.resolve()
     work.mkdir(parents=True, exist_ok=True)
@@ -109,7 +117,7 @@ def main() -> None:
         save_dir = work / f"{EXP_NAME}_{hand}"
         if save_dir.exists():  # a fresh judgement every time (its own resume would keep stale verdicts)
             shutil.rmtree(save_dir)
-        exp = export_run(run, checkout, save_dir / "graspdata", work / "objects")
+        exp = export_run(run, checkout, save_dir / "graspdata", work / "objects", decompose)
         t_export = time.perf_counter() - t0
         secs = _run_external(args.python, checkout, work, exp.hand, args.workers, work / f"{hand}_eval.log")
         ext = _collect_external(save_dir)

@@ -26,10 +26,10 @@ with ``T_ourworld_root(q)`` from MuJoCo forward kinematics of our model at the g
 mapped by name (:class:`HandMapping`). :func:`fk_residual` verifies a mapping by placing
 both models and comparing the world positions of every body they share.
 
-Objects are written in its object layout from the same convex pieces our own evaluator
-collides with (:func:`graspsmith.rigid.evaluate.object_collision.convex_decomposition`),
-already scaled, so ``obj_scale`` is 1 and the object frame is the world frame
-(``obj_pose`` = identity). ``info/simplified.json`` states the summed piece volume as the
+Objects are written in its object layout from convex pieces given by the caller (the
+benchmark script passes the pieces our own evaluator collides with,
+``graspsmith.rigid.evaluate.object_collision.convex_decomposition``), already scaled, so
+``obj_scale`` is 1 and the object frame is the world frame (``obj_pose`` = identity). ``info/simplified.json`` states the summed piece volume as the
 "mass at density 1", so the judge's own mass rule (it sets the density so that the object
 weighs ``task.obj_mass``) gives exactly that mass in simulation.
 
@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -435,6 +435,10 @@ def export_summary(converted: ConvertedGrasps, residual: FkResidual | None) -> d
     return json.loads(json.dumps(out))
 
 
+#: scaled object mesh (``trimesh.Trimesh``) -> (convex pieces ((V, 3), (F, 3)), JSON-able summary)
+Decompose = Callable[[Any], tuple[Sequence[tuple[np.ndarray, np.ndarray]], dict]]
+
+
 @dataclass(frozen=True)
 class RunExport:
     """What :func:`export_run` wrote.
@@ -457,14 +461,20 @@ class RunExport:
 
 
 def export_run(run_dir: str | os.PathLike, checkout: str | os.PathLike, grasp_dir: str | os.PathLike,
-               object_root: str | os.PathLike) -> RunExport:
+               object_root: str | os.PathLike, decompose: Decompose) -> RunExport:
     """Export one ``rigid generate`` run directory for DexGraspBench.
 
     Reads ``run_dir/grasps.h5`` (checked) and ``run_dir/hand_model.xml``, converts the
     grasps for its hand model at ``checkout/<their_xml>``, checks the conversion by forward
-    kinematics, and writes the object (the convex pieces our evaluator uses, default
-    :class:`~graspsmith.rigid.evaluate.evaluate_cfg.EvaluateCfg` decomposition settings)
-    under ``object_root`` and the grasp files under ``grasp_dir``.
+    kinematics, and writes the object under ``object_root`` and the grasp files under
+    ``grasp_dir``.
+
+    Args:
+        decompose: scaled object mesh -> (convex pieces, a JSON-able summary). Pass our
+            evaluator's decomposition (``graspsmith.rigid.evaluate.object_collision.
+            convex_decomposition``, as ``benchmarks/dexgraspbench_judge.py`` does) so that
+            both judges collide with the same object; it is a parameter because the data
+            layer does not import the pipelines.
 
     Raises:
         StoreError: the run is not finished or damaged, or lacks the stage datasets.
@@ -472,8 +482,6 @@ def export_run(run_dir: str | os.PathLike, checkout: str | os.PathLike, grasp_di
     """
     from graspsmith.data.grasp_format import read_grasp_set
     from graspsmith.objects import load_object
-    from graspsmith.rigid.evaluate.evaluate_cfg import EvaluateCfg
-    from graspsmith.rigid.evaluate.object_collision import convex_decomposition
 
     run = Path(run_dir)
     h5, our_xml = run / "grasps.h5", run / "hand_model.xml"
@@ -491,17 +499,16 @@ def export_run(run_dir: str | os.PathLike, checkout: str | os.PathLike, grasp_di
     spec = gs.object_id if gs.object_id.startswith(("ycb:", "primitive:")) or gs.object_source is None \
         else gs.object_source
     obj = load_object(spec, scale=gs.object_scale)
-    cfg = EvaluateCfg()
-    dec = convex_decomposition(obj.mesh, cfg.coacd_threshold, cfg.convex_tolerance)
-    obj_dir = export_object(obj.mesh, Path(object_root) / object_dir_name(gs.object_id, gs.object_scale), dec.pieces)
+    pieces, dec_summary = decompose(obj.mesh)
+    obj_dir = export_object(obj.mesh, Path(object_root) / object_dir_name(gs.object_id, gs.object_scale), pieces)
     files = write_grasp_files(converted, obj_dir, grasp_dir, object_dir_name(gs.object_id, gs.object_scale))
     summary = export_summary(converted, residual)
     summary.update({"hand": gs.hand_name, "their_hand": mapping.theirs, "object": gs.object_id,
-                    "object_scale": gs.object_scale, "decomposition": dec.summary()})
+                    "object_scale": gs.object_scale, "decomposition": dec_summary})
     return RunExport(mapping.theirs, obj_dir, tuple(files), converted, residual, summary)
 
 
-__all__ = ["HAND_MAPPINGS", "IDENTITY_POSE", "ConvertedGrasps", "FkResidual", "HandMapping", "QposMap", "RunExport",
+__all__ = ["HAND_MAPPINGS", "IDENTITY_POSE", "ConvertedGrasps", "FkResidual", "HandMapping", "Decompose", "QposMap", "RunExport",
            "build_qpos_map", "convert_grasp_set", "convert_poses", "export_object", "export_run", "export_summary",
            "fk_residual", "mapping_for", "mat_to_quat", "object_dir_name", "quat_to_mat", "root_poses",
            "write_grasp_files"]
