@@ -88,7 +88,7 @@ def main() -> None:
     ap.add_argument("--work", required=True, type=Path, help="where exports and its outputs go")
     ap.add_argument("--runs", nargs="+", required=True, type=Path, help="rigid generate run directories")
     ap.add_argument("--ours", nargs="*", default=[], type=Path,
-                    help="rigid evaluate report dirs, one per run, same order (optional)")
+                    help="rigid evaluate report dirs, one per run, same order ('-': none for that run)")
     ap.add_argument("--workers", type=int, default=1, help="its n_worker")
     args = ap.parse_args()
     if args.ours and len(args.ours) != len(args.runs):
@@ -132,7 +132,7 @@ def main() -> None:
                             "self_pene_mm_mean": float(np.mean([r["self_pene_mm"] for r in ext.values()])) if ext else None,
                             "filtered_at_pregrasp": sum(r["filtered_at_pregrasp"] for r in ext.values())},
                "export": exp.summary, "seconds": {"export": t_export, "external_eval": secs}, "per_grasp": ext}
-        if args.ours:
+        if args.ours and str(args.ours[k]) != "-":
             ours = _collect_ours(args.ours[k])
             res["ours"] = {}
             for proto, rows in ours.items():
