@@ -167,7 +167,11 @@ def test_object_and_grasp_files_round_trip(allegro, tmp_path):
     conv = convert_grasp_set(gs, our_xml, our_xml)  # their model = ours: identity mapping
     np.testing.assert_allclose(conv.grasp_qpos[:, :3], gs.translation, atol=1e-12)
     box = trimesh.creation.box(extents=(0.05, 0.04, 0.1))
+    stale = tmp_path / "objects" / "box" / "urdf" / "meshes"
+    stale.mkdir(parents=True)
+    (stale / "convex_piece_007.obj").write_text("o stale\n")  # from an earlier export
     obj = export_object(box, tmp_path / "objects" / "box", [(box.vertices, box.faces)])
+    assert [p.name for p in stale.iterdir()] == ["convex_piece_000.obj"]
     info = __import__("json").loads((obj / "info" / "simplified.json").read_text())
     assert info["mass"] == pytest.approx(0.05 * 0.04 * 0.1, rel=1e-9)
     # the benchmark's mass rule (density = obj_mass / (mass / (density * scale^3) * obj_scale^3))

@@ -369,7 +369,8 @@ def export_object(mesh, out_dir: str | os.PathLike, pieces: Sequence[tuple[np.nd
     Returns:
         ``out_dir``. It holds ``mesh/simplified.obj`` (the mesh), ``urdf/meshes/
         convex_piece_NNN.obj`` (the convex hull of each piece) and ``info/simplified.json``
-        (``scale`` 1, ``density`` 1, ``mass`` = summed piece volume [m^3]).
+        (``scale`` 1, ``density`` 1, ``mass`` = summed piece volume [m^3]). Files already in
+        ``urdf/meshes`` are removed first.
     """
     import trimesh
 
@@ -379,6 +380,11 @@ def export_object(mesh, out_dir: str | os.PathLike, pieces: Sequence[tuple[np.nd
     (out / "urdf" / "meshes").mkdir(parents=True, exist_ok=True)
     (out / "mesh").mkdir(parents=True, exist_ok=True)
     (out / "info").mkdir(parents=True, exist_ok=True)
+    # The judge loads every file of urdf/meshes: pieces of an earlier export (or temporaries
+    # of a killed one) would become part of the object.
+    for old in (out / "urdf" / "meshes").iterdir():
+        if old.is_file():
+            old.unlink()
     volume = 0.0
     for k, (v, f) in enumerate(pieces):
         hull = trimesh.Trimesh(np.asarray(v, np.float64), np.asarray(f, np.int64), process=False).convex_hull
