@@ -9,9 +9,13 @@ signed depth (positive inside):
 * box (half-extents a): ``min_i (a_i - |x_i|)``
 * cylinder (radius r, half-length h): ``min(r - |x_xy|, h - |z|)``
 * mesh: MuJoCo collides a mesh as its convex hull: ``min_f (d_f - n_f . x)`` over the hull's
-  face planes (exact inside the hull). Hulls with more than :data:`MAX_PLANES` planes are
-  replaced by the hull of a farthest-point subset of their vertices (an inner hull, so the
-  depth is under- rather than over-estimated).
+  face planes (exact inside the hull). For the sampler's energy (the hand model's
+  ``collision_geoms``), hulls with more than :data:`MAX_PLANES` planes are replaced by the
+  hull of a farthest-point subset of their vertices (an inner hull, so the depth is under-
+  rather than over-estimated: by up to 1.7 mm on the Robotiq 2F-140's palm and the Ability
+  thumb base). ``max_planes=None`` keeps every plane: the exact hull MuJoCo collides, which
+  the penetration gauge D and the final refinement use
+  (:mod:`graspsmith.rigid.penetration_depth`).
 
 Inside a convex shape these are the exact distances to its boundary. All arrays are NumPy
 float64 in metres; the geom frame is given in its link's frame.
@@ -94,9 +98,11 @@ def _mat(quat: np.ndarray) -> np.ndarray:
     return out.reshape(3, 3)
 
 
-def _hull_planes(vertices: np.ndarray) -> np.ndarray:
+def _hull_planes(vertices: np.ndarray, max_planes: int | None = MAX_PLANES) -> np.ndarray:
     v = np.asarray(vertices, dtype=np.float64)
     hull = trimesh.Trimesh(vertices=v).convex_hull
+    if max_planes is None:
+        max_planes = 1 << 62
     for n_keep in (len(hull.vertices), 200, 120, 80):
         if n_keep < len(hull.vertices):
             hv = np.asarray(hull.vertices)
@@ -106,15 +112,18 @@ def _hull_planes(vertices: np.ndarray) -> np.ndarray:
         key = np.round(np.concatenate([nrm, off[:, None]], axis=1), 6)
         _, first = np.unique(key, axis=0, return_index=True)  # merge coplanar triangles
         planes = np.concatenate([nrm, off[:, None]], axis=1)[np.sort(first)]
-        if len(planes) <= MAX_PLANES:
+        if len(planes) <= max_planes:
             return planes
-    return planes[:MAX_PLANES]
+    return planes[:max_planes]
 
 
-def build_collision_geoms(m: mujoco.MjModel, body_ids: list[int]) -> CollisionGeoms:
+def build_collision_geoms(m: mujoco.MjModel, body_ids: list[int],
+                          max_planes: int | None = MAX_PLANES) -> CollisionGeoms:
     """The collision geoms of the bodies ``body_ids`` (link index = position in the list).
 
-    Planes, height fields and SDF geoms are skipped (a hand has none).
+    Planes, height fields and SDF geoms are skipped (a hand has none). ``max_planes``: most
+    planes per mesh hull (an inner hull above it, see the module docstring); None: the exact
+    hull.
     """
     rows = []
     for li, b in enumerate(body_ids):
@@ -144,7 +153,7 @@ def build_collision_geoms(m: mujoco.MjModel, body_ids: list[int]) -> CollisionGe
                     s = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
                     verts = np.asarray(s.vertices) * size
                 kind = HULL
-                planes = _hull_planes(verts)
+                planes = _hull_planes(verts, max_planes)
                 lo, hi = verts.min(0), verts.max(0)
                 bc = 0.5 * (lo + hi)
                 br = float(np.linalg.norm(verts - bc, axis=1).max())
@@ -171,5 +180,13 @@ def build_collision_geoms(m: mujoco.MjModel, body_ids: list[int]) -> CollisionGe
     )
 
 
-__all__ = ["BOX", "CAPSULE", "CYLINDER", "HULL", "SPHERE", "CollisionGeoms", "build_collision_geoms",
-           "geom_depth_np"]
+def exact_collision_geoms(m: mujoco.MjModel, link_names: list[str]) -> CollisionGeoms:
+    """The collision geoms of the links ``link_names`` of ``m`` with exact hulls (every
+    plane of each mesh's convex hull: what MuJoCo collides); the same geoms, in the same
+    order, as :func:`build_collision_geoms` of the same links."""
+    ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in link_names]
+    return build_collision_geoms(m, ids, max_planes=None)
+
+
+__all__ = ["BOX", "CAPSULE", "CYLINDER", "HULL", "MAX_PLANES", "SPHERE", "CollisionGeoms",
+           "build_collision_geoms", "exact_collision_geoms", "geom_depth_np"]

@@ -4,12 +4,17 @@ Measured on what the simulator collides, in both directions, with dense samples:
 
 * object into hand: :data:`OBJECT_SAMPLES` area-uniform samples of the object mesh, depth
   inside the hand's collision geoms (the exact analytic depths of
-  :mod:`graspsmith.hands.collision_geoms`);
+  :mod:`graspsmith.hands.collision_geoms`, with every mesh's exact convex hull, as MuJoCo
+  collides it, where the sampler's energy keeps at most ``MAX_PLANES`` planes);
 * hand into object: the dense surface samples of every link's collision geoms (about
   3000 per link, ``HandModel.link_geometry``), depth below the object surface by the exact
   mesh distance.
 
 The larger of the two is the grasp's penetration depth (0 when hand and object are apart).
+The same samples give a differentiable penetration energy (:meth:`PenetrationGauge.energy`:
+the summed depths), which the final refinement minimises, so that it removes what D
+measures and the energy's sparse samples miss (edges and corners of box and hull geoms
+between the object samples).
 """
 
 from __future__ import annotations
@@ -18,7 +23,9 @@ import numpy as np
 import torch
 import trimesh
 
+from graspsmith.errors import HandModelError
 from graspsmith.geometry.point_clusters import PointClusters
+from graspsmith.hands.collision_geoms import exact_collision_geoms
 from graspsmith.rigid.energy.penetration import object_in_geoms_depth
 
 #: Object surface samples for the object-into-hand direction (~1.5 mm apart on a 20 cm bottle).
@@ -38,6 +45,10 @@ class PenetrationGauge:
 
     def __init__(self, hand, obj, n_object_samples: int = OBJECT_SAMPLES) -> None:
         self.hand, self.obj = hand, obj
+        self.geoms = exact_collision_geoms(hand.mj_model, hand.link_names)
+        if self.geoms.names != hand.collision_geoms.names:
+            raise HandModelError(f"hand {hand.name!r}: the exact collision geoms {self.geoms.names} "
+                                 f"differ from the model's {hand.collision_geoms.names}")
         pts, _ = trimesh.sample.sample_surface_even(obj.mesh, n_object_samples, seed=0)
         if len(pts) < n_object_samples // 2:  # sample_surface_even may return fewer
             pts, _ = trimesh.sample.sample_surface(obj.mesh, n_object_samples, seed=0)
@@ -50,6 +61,12 @@ class PenetrationGauge:
             local.append(g.surface)
         self._link = torch.as_tensor(np.concatenate(links), device=kw["device"])
         self._local = torch.as_tensor(np.concatenate(local), **kw)
+        self._per_link = [(i, torch.as_tensor(x, **kw)) for i, x in zip(hand.link_geometry, local, strict=True)]
+
+    @property
+    def n_hand_samples(self) -> int:
+        """Dense hand surface samples (all links)."""
+        return int(self._link.shape[0])
 
     @torch.no_grad()
     def __call__(self, translation: torch.Tensor, rotation: torch.Tensor, q: torch.Tensor) -> np.ndarray:
@@ -63,7 +80,7 @@ class PenetrationGauge:
         N = translation.shape[0]
         hp = hand.hand_points(translation, rotation, q)
         b, depth, _ = object_in_geoms_depth(self.object_points, hp.geom_origin, hp.geom_axes,
-                                            hand.collision_geoms, self.clusters)
+                                            self.geoms, self.clusters)
         out = np.zeros(N)
         np.maximum.at(out, b.cpu().numpy(), depth.double().cpu().numpy())
         xs = hand.forward_kinematics(translation, rotation, q).to_world(self._link, self._local)
@@ -75,5 +92,35 @@ class PenetrationGauge:
                 out[i] = max(out[i], float((-sd).clamp_min(0).max()))
         return out
 
+    def energy(self, translation: torch.Tensor, rotation: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
+        """(N,) summed penetration depth [m] of the dense samples, differentiable w.r.t. the pose.
 
-__all__ = ["OBJECT_SAMPLES", "PenetrationGauge"]
+        The sum over the object samples inside the hand's collision geoms (their depth) and
+        the hand samples inside the object (the exact mesh distance): the samples D takes
+        its maximum over. Only the penetrating samples are differentiated (found without
+        autograd; the hand samples pre-selected by the grid SDF within :data:`EXACT_MARGIN`).
+
+        Args:
+            translation: (N, 3) root position, object frame [m]; rotation: (N, 3, 3);
+                q: (N, D) independent joints [rad or m].
+        """
+        hand = self.hand
+        N = translation.shape[0]
+        hp = hand.hand_points(translation, rotation, q)
+        b, depth, _ = object_in_geoms_depth(self.object_points, hp.geom_origin, hp.geom_axes,
+                                            self.geoms, self.clusters)
+        out = translation.new_zeros(N).index_add(0, b, depth.clamp_min(0.0).to(translation.dtype))
+        fk = hand.forward_kinematics(translation, rotation, q)
+        with torch.no_grad():  # (N, Qd, 3), one matrix product per link
+            xs = torch.cat([fk.link_pos[:, i, None] + x @ fk.link_rot[:, i].transpose(-1, -2)
+                            for i, x in self._per_link], 1)
+            bi, k = torch.nonzero(self.obj.signed_distance_grid(xs) < EXACT_MARGIN, as_tuple=True)
+        if bi.numel() == 0:
+            return out + 0.0 * translation.sum()
+        li = self._link[k]
+        x = (fk.link_rot[bi, li] @ self._local[k].unsqueeze(-1)).squeeze(-1) + fk.link_pos[bi, li]
+        sd = self.obj.signed_distance(x.unsqueeze(0)).distance[0]
+        return out.index_add(0, bi, (-sd).clamp_min(0.0))
+
+
+__all__ = ["EXACT_MARGIN", "OBJECT_SAMPLES", "PenetrationGauge"]

@@ -150,7 +150,8 @@ class GraspSynthesizer:
 
             nan = float("nan")
             stats_end = sampler.history[-1] if sampler.history else StepStats(cfg.mala.n_steps, nan, nan, nan, 0, nan, nan)
-            refined = refine(self.energy, sampler.pose, sampler.idx, self.frozen_dims, cfg.refine, refine_progress)
+            refined = refine(self.energy, sampler.pose, sampler.idx, self.frozen_dims, cfg.refine, refine_progress,
+                             gauge=self.gauge)
             sampler.set_pose(refined)
         self.last_history = list(sampler.history)
         return self.to_grasp_set(sampler, first_id=k * cfg.batch_size, seed=cfg.seed + k,
