@@ -68,6 +68,14 @@ class PenetrationGauge:
         """Dense hand surface samples (all links)."""
         return int(self._link.shape[0])
 
+    def _object_depths(self, translation: torch.Tensor, rotation: torch.Tensor,
+                       q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(n,) grasp index and (n,) depth [m] of every object sample inside the geoms."""
+        hp = self.hand.hand_points(translation, rotation, q)
+        b, depth, _ = object_in_geoms_depth(self.object_points, hp.geom_origin, hp.geom_axes,
+                                            self.geoms, self.clusters)
+        return b, depth
+
     @torch.no_grad()
     def __call__(self, translation: torch.Tensor, rotation: torch.Tensor, q: torch.Tensor) -> np.ndarray:
         """(N,) float64 deepest penetration [m] of each grasp.
@@ -78,9 +86,7 @@ class PenetrationGauge:
         """
         hand = self.hand
         N = translation.shape[0]
-        hp = hand.hand_points(translation, rotation, q)
-        b, depth, _ = object_in_geoms_depth(self.object_points, hp.geom_origin, hp.geom_axes,
-                                            self.geoms, self.clusters)
+        b, depth = self._object_depths(translation, rotation, q)
         out = np.zeros(N)
         np.maximum.at(out, b.cpu().numpy(), depth.double().cpu().numpy())
         xs = hand.forward_kinematics(translation, rotation, q).to_world(self._link, self._local)
@@ -99,18 +105,11 @@ class PenetrationGauge:
         the hand samples inside the object (the exact mesh distance): the samples D takes
         its maximum over. Only the penetrating samples are differentiated (found without
         autograd; the hand samples pre-selected by the grid SDF within :data:`EXACT_MARGIN`).
-
-        Args:
-            translation: (N, 3) root position, object frame [m]; rotation: (N, 3, 3);
-                q: (N, D) independent joints [rad or m].
+        The arguments are those of :meth:`__call__`.
         """
-        hand = self.hand
-        N = translation.shape[0]
-        hp = hand.hand_points(translation, rotation, q)
-        b, depth, _ = object_in_geoms_depth(self.object_points, hp.geom_origin, hp.geom_axes,
-                                            self.geoms, self.clusters)
-        out = translation.new_zeros(N).index_add(0, b, depth.clamp_min(0.0).to(translation.dtype))
-        fk = hand.forward_kinematics(translation, rotation, q)
+        b, depth = self._object_depths(translation, rotation, q)
+        out = translation.new_zeros(translation.shape[0]).index_add(0, b, depth.clamp_min(0.0).to(translation.dtype))
+        fk = self.hand.forward_kinematics(translation, rotation, q)
         with torch.no_grad():  # (N, Qd, 3), one matrix product per link
             xs = torch.cat([fk.link_pos[:, i, None] + x @ fk.link_rot[:, i].transpose(-1, -2)
                             for i, x in self._per_link], 1)
