@@ -31,10 +31,10 @@ def main() -> None:
     ap.add_argument("--work", default="/tmp/bench_cloth_eval", help="data + report scratch dir")
     args = ap.parse_args()
 
-    from graspsmith.cloth.evaluate.eval_cfg import EvalCfg
-    from graspsmith.cloth.evaluate.methods import make_method
+    from graspsmith.cloth.evaluate.eval_cfg import ClothEvalCfg
     from graspsmith.cloth.evaluate.runner import evaluate
     from graspsmith.cloth.evaluate.samples import iter_samples
+    from graspsmith.cloth.methods import make_method
     from graspsmith.cloth.simulate.batch import SimBatchCfg, run_batch
 
     work = Path(args.work)
@@ -50,7 +50,7 @@ def main() -> None:
         for name in args.methods:
             out = work / "reports" / f"{ct}_{name}"
             shutil.rmtree(out, ignore_errors=True)
-            rep = evaluate(make_method(name), iter_samples(data), EvalCfg(render=0), out=out)
+            rep = evaluate(make_method(name), iter_samples(data), ClothEvalCfg(render=0), out=out)
             ok = [r for r in rep.records if r.status == "ok"]
             wall = np.array([r.wall_time for r in ok])
             sim = np.array([r.sim_time for r in ok])

@@ -5,7 +5,7 @@
 For every sample, each key cluster (towel corner) that the sample's depth camera saw is
 represented by its first cloud point; for every pair of seen corners the script measures two
 camera-only cues and prints how well each separates adjacent pairs (the cloth type's
-:data:`~graspsmith.cloth.evaluate.methods.STRETCH_PAIRS`) from the others:
+:data:`~graspsmith.cloth.methods.oracle.STRETCH_PAIRS`) from the others:
 
 * the **surface geodesic**: the shortest path over the cloud's 10-nearest-neighbour graph,
   edges no longer than ``--max-edge`` (a path within one visible sheet is a path in the
@@ -45,8 +45,8 @@ def main() -> None:
     from scipy.sparse.csgraph import dijkstra
     from scipy.spatial import cKDTree
 
-    from graspsmith.cloth.evaluate.methods import STRETCH_PAIRS
     from graspsmith.cloth.evaluate.samples import iter_samples
+    from graspsmith.cloth.methods import STRETCH_PAIRS
 
     k = 10
     adj, geo, hor = [], [], []

@@ -33,8 +33,8 @@ def main() -> None:
     from graspsmith.cloth.estimate.gnn import load_model, predict_grasps
     from graspsmith.cloth.evaluate.grasp import check_grasp
     from graspsmith.cloth.evaluate.gripper import ParallelJawGripper
-    from graspsmith.cloth.evaluate.methods import STRETCH_PAIRS
     from graspsmith.cloth.evaluate.samples import iter_samples
+    from graspsmith.cloth.methods import STRETCH_PAIRS
 
     torch.set_num_threads(1)
     est = load_model(args.model)

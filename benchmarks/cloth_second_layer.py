@@ -27,7 +27,7 @@ def main() -> None:
     ap.add_argument("reports", nargs="+")
     args = ap.parse_args()
 
-    from graspsmith.cloth.evaluate.eval_cfg import EvalCfg
+    from graspsmith.cloth.evaluate.eval_cfg import ClothEvalCfg
     from graspsmith.cloth.evaluate.grasp import check_grasp
     from graspsmith.cloth.evaluate.gripper import GraspPose, ParallelJawGripper
     from graspsmith.cloth.evaluate.samples import iter_samples
@@ -39,7 +39,7 @@ def main() -> None:
     for rep in map(Path, args.reports):
         run = json.loads((rep / "run.json").read_text())
         c = run["config"]
-        cfg = EvalCfg(**{k: v for k, v in c.items() if k in EvalCfg.__dataclass_fields__ and k != "gripper"},
+        cfg = ClothEvalCfg(**{k: v for k, v in c.items() if k in ClothEvalCfg.__dataclass_fields__ and k != "gripper"},
                       gripper=ParallelJawGripper(**c["gripper"]))
         n = second = below = below_second = 0
         for f in sorted((rep / "trials").glob("*.json")):

@@ -6,7 +6,7 @@ For every ``ok`` trial of each ``cloth evaluate`` report: how many arms' target 
 in a key cluster of the sample's cloth (towel: the corners), and, among the stretched
 trials, how many held a *stretch pair* against any other pair, with the mean coverage of
 each kind. A stretch pair is one of the cloth type's
-:data:`~graspsmith.cloth.evaluate.methods.STRETCH_PAIRS` (two towel corners sharing an
+:data:`~graspsmith.cloth.methods.oracle.STRETCH_PAIRS` (two towel corners sharing an
 edge; the T-shirt's two shoulders or two hem corners).
 """
 
@@ -29,8 +29,8 @@ def main() -> None:
     ap.add_argument("reports", nargs="+")
     args = ap.parse_args()
 
-    from graspsmith.cloth.evaluate.methods import STRETCH_PAIRS
     from graspsmith.cloth.evaluate.samples import iter_samples
+    from graspsmith.cloth.methods import STRETCH_PAIRS
 
     assets = {s.sample_id: s.state.asset for s in iter_samples(args.data) if s.state is not None}
     print("| report | arms on a key cluster | stretched | stretch pair | coverage | other pair | coverage |")

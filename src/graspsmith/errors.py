@@ -56,6 +56,16 @@ class IntegrityError(StoreError):
     its sidecar describes (message names the file)."""
 
 
+class ModelFileError(StoreError):
+    """A trained model file that cannot be used: missing, damaged, of another format version,
+    made for another cloth type / input mode, or not the file its model card describes."""
+
+
+class EstimateInputError(GraspsmithError, ValueError):
+    """An estimator got input it cannot use (empty or too small point cloud, NaN, a mesh
+    with isolated vertices); the message shows the offending shape or value."""
+
+
 class ResumeConflictError(StoreError):
     """A rerun into an existing output directory with a different configuration."""
 
@@ -73,10 +83,12 @@ __all__ = [
     "ClusterError",
     "ConfigError",
     "DependencyMissingError",
+    "EstimateInputError",
     "GraspsmithError",
     "HandModelError",
     "IntegrityError",
     "MeshError",
+    "ModelFileError",
     "NonFiniteError",
     "ResumeConflictError",
     "ShapeError",

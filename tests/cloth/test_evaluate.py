@@ -15,19 +15,20 @@ import pytest
 from graspsmith.cloth.assets import make_cloth
 from graspsmith.cloth.evaluate.analytic import flat_state, folded_in_half
 from graspsmith.cloth.evaluate.coverage import unfolded_area_ratio
-from graspsmith.cloth.evaluate.eval_cfg import EvalCfg
+from graspsmith.cloth.evaluate.eval_cfg import ClothEvalCfg
 from graspsmith.cloth.evaluate.grasp import REASON_EMPTY, check_grasp
 from graspsmith.cloth.evaluate.gripper import GraspPose, ParallelJawGripper
-from graspsmith.cloth.evaluate.methods import (
+from graspsmith.cloth.evaluate.metrics import compute_metrics
+from graspsmith.cloth.evaluate.records import EvalSample, TrialRecord
+from graspsmith.cloth.evaluate.runner import evaluate
+from graspsmith.cloth.methods import (
     GraspMethod,
     GraspProposal,
+    Observation,
     OracleMethod,
     RandomMethod,
     visible_vertices,
 )
-from graspsmith.cloth.evaluate.metrics import compute_metrics
-from graspsmith.cloth.evaluate.records import EvalSample, TrialRecord
-from graspsmith.cloth.evaluate.runner import evaluate
 from graspsmith.cloth.types import ClothState
 from graspsmith.errors import ConfigError, ResumeConflictError
 
@@ -42,8 +43,8 @@ class OffClothMethod:
     n_off: int = 2
     name: str = field(default="off_cloth", init=False)
 
-    def propose(self, state: ClothState, rng, gripper, table_z=0.0) -> GraspProposal:
-        v = state.vertices
+    def propose(self, obs: Observation) -> GraspProposal:
+        v, table_z = obs.state.vertices, obs.table_z
         lo = v.min(axis=0)
         off = GraspPose.top_down(np.array([lo[0] - 0.10, v[:, 1].mean(), table_z]), 0.0)
         corner = int(np.argmin(v[:, 0] + v[:, 1]))
@@ -70,7 +71,7 @@ def test_methods_satisfy_protocol():
 
 
 def test_failed_grasps_give_unstretched_coverage(towel):
-    rep = evaluate(OffClothMethod(), _samples(towel, 2), EvalCfg(render=0))
+    rep = evaluate(OffClothMethod(), _samples(towel, 2), ClothEvalCfg(render=0))
     assert rep.n_new == 2
     for r in rep.records:
         assert r.status == "ok"
@@ -87,7 +88,7 @@ def test_failed_grasps_give_unstretched_coverage(towel):
 
 
 def test_one_failed_arm_does_not_lift(towel):
-    rep = evaluate(OffClothMethod(n_off=1), [EvalSample("flat", flat_state(towel))], EvalCfg(render=0))
+    rep = evaluate(OffClothMethod(n_off=1), [EvalSample("flat", flat_state(towel))], ClothEvalCfg(render=0))
     r = rep.records[0]
     assert r.grasp_success == [True, False]
     assert not r.stretched
@@ -98,7 +99,7 @@ def test_one_failed_arm_does_not_lift(towel):
 
 def test_bad_sample_is_recorded_and_batch_goes_on(towel):
     samples = [EvalSample("broken", None, "StoreError: truncated"), *_samples(towel, 1)]
-    rep = evaluate(OffClothMethod(), samples, EvalCfg(render=0))
+    rep = evaluate(OffClothMethod(), samples, ClothEvalCfg(render=0))
     assert [r.status for r in rep.records] == ["sample_error", "ok"]
     assert rep.records[0].reason == "StoreError: truncated"
     assert rep.metrics["n_sample_errors"] == 1
@@ -108,26 +109,26 @@ def test_bad_sample_is_recorded_and_batch_goes_on(towel):
 def test_resume_without_duplicates(tmp_path, towel):
     out = tmp_path / "rep"
     samples = _samples(towel, 3)
-    first = evaluate(OffClothMethod(), samples, EvalCfg(render=1, max_trials=2), out=out)
+    first = evaluate(OffClothMethod(), samples, ClothEvalCfg(render=1, max_trials=2), out=out)
     assert first.n_new == 2
     assert (out / "trials" / "folded_0.png").exists()
     # corrupt one finished trial file: it is rerun, the others are kept
     (out / "trials" / "folded_1.json").write_text("{not json")
-    second = evaluate(OffClothMethod(), samples, EvalCfg(render=0), out=out)
+    second = evaluate(OffClothMethod(), samples, ClothEvalCfg(render=0), out=out)
     assert second.n_new == 2  # folded_1 (corrupt) and folded_2 (new)
     lines = (out / "trials.jsonl").read_text().splitlines()
     ids = [json.loads(x)["sample_id"] for x in lines]
     assert ids == ["folded_0", "folded_1", "folded_2"]
-    third = evaluate(OffClothMethod(), samples, EvalCfg(render=0), out=out)
+    third = evaluate(OffClothMethod(), samples, ClothEvalCfg(render=0), out=out)
     assert third.n_new == 0
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["n_trials"] == 3
     assert metrics["method"] == "off_cloth"
-    assert metrics["config"]["lift_height"] == EvalCfg().lift_height
+    assert metrics["config"]["lift_height"] == ClothEvalCfg().lift_height
     assert "version" in metrics
     assert (out / "coverage.png").stat().st_size > 1000
     with pytest.raises(ResumeConflictError):
-        evaluate(OffClothMethod(), samples, EvalCfg(lift_height=0.8), out=out)
+        evaluate(OffClothMethod(), samples, ClothEvalCfg(lift_height=0.8), out=out)
 
 
 def test_metrics_per_cloth_type():
@@ -154,7 +155,7 @@ def test_metrics_per_cloth_type():
 
 def test_oracle_takes_the_exposed_corners(towel):
     st = folded_in_half(towel)  # C2, C3 on top; C4 under C3
-    prop = OracleMethod().propose(st, np.random.default_rng(0), G)
+    prop = OracleMethod().propose(Observation(st, np.random.default_rng(0), G))
     assert set(prop.labels) == {"C2", "C3"}
     for pose, vid, lab in zip(prop.poses, prop.target_vertices, prop.labels, strict=True):
         assert vid in towel.clusters[lab]
@@ -169,7 +170,7 @@ def test_random_picks_visible_separated_vertices(towel):
     assert 0.3 * len(vis) < vis.sum() < 0.7 * len(vis)  # about half is covered
     m = RandomMethod(min_separation=0.2)
     for seed in range(5):
-        prop = m.propose(st, np.random.default_rng(seed), G)
+        prop = m.propose(Observation(st, np.random.default_rng(seed), G))
         a, b = prop.target_vertices
         assert vis[a] and vis[b]
         assert np.linalg.norm(st.vertices[a, :2] - st.vertices[b, :2]) >= 0.2
@@ -187,11 +188,11 @@ def test_visibility_from_camera_differs_from_top(towel):
 
 def test_bad_config():
     with pytest.raises(ConfigError, match="lift_height"):
-        EvalCfg(lift_height=-1.0)
+        ClothEvalCfg(lift_height=-1.0)
     with pytest.raises(ConfigError, match="engine"):
-        EvalCfg(engine="bullet")
+        ClothEvalCfg(engine="bullet")
     with pytest.raises(ConfigError, match="max_trials"):
-        EvalCfg(max_trials=0)
+        ClothEvalCfg(max_trials=0)
 
 
 def _flat_samples(asset, n):
@@ -203,7 +204,7 @@ def _flat_samples(asset, n):
 def test_end_to_end_flat_towel_oracle_beats_random(tmp_path, towel):
     """Two adjacent corners of a flat towel, lifted and stretched, vs random visible points."""
     pytest.importorskip("bpy")
-    cfg = EvalCfg(render=0, settle_time=0.5)
+    cfg = ClothEvalCfg(render=0, settle_time=0.5)
     oracle = evaluate(OracleMethod(), _flat_samples(towel, 1), cfg)
     r = oracle.records[0]
     assert r.status == "ok", r.reason
@@ -276,12 +277,12 @@ def test_unreadable_sample_is_not_cached_and_is_evaluated_once_restored(tmp_path
     path = data / "sample_000000.h5"
     path.write_bytes(good[: len(good) // 2])  # truncated
     out = tmp_path / "rep"
-    rep = evaluate(OffClothMethod(), iter_samples(data), EvalCfg(render=0), out=out)
+    rep = evaluate(OffClothMethod(), iter_samples(data), ClothEvalCfg(render=0), out=out)
     assert [r.status for r in rep.records] == ["sample_error"]
     assert "sample_000000.h5" in rep.records[0].reason
     assert list((out / "trials").glob("*.json")) == []  # the failure is not cached
     path.write_bytes(good)  # restored
-    rep = evaluate(OffClothMethod(), iter_samples(data), EvalCfg(render=0), out=out)
+    rep = evaluate(OffClothMethod(), iter_samples(data), ClothEvalCfg(render=0), out=out)
     assert [r.status for r in rep.records] == ["ok"] and rep.n_new == 1
     assert rep.metrics["n_trials"] == 1 and rep.metrics["n_sample_errors"] == 0
 

@@ -12,7 +12,6 @@ pytest.importorskip("torch_geometric")
 from graspsmith.cli.main import main as cli_main  # noqa: E402
 from graspsmith.cloth.assets import make_cloth  # noqa: E402
 from graspsmith.cloth.camera import DepthCamera, render_point_cloud  # noqa: E402
-from graspsmith.cloth.estimate.exceptions import EstimateInputError, ModelFileError  # noqa: E402
 from graspsmith.cloth.estimate.gnn import (  # noqa: E402
     load_model,
     predict_grasps,
@@ -22,6 +21,7 @@ from graspsmith.cloth.estimate.train import TrainCfg, train  # noqa: E402
 from graspsmith.cloth.evaluate.analytic import flat_state  # noqa: E402
 from graspsmith.cloth.sample_format import compute_scores, read_sample, write_sample  # noqa: E402
 from graspsmith.cloth.types import ClothState  # noqa: E402
+from graspsmith.errors import EstimateInputError, ModelFileError  # noqa: E402
 
 CAM = DepthCamera(position=(0.0, -0.6, 1.2))
 
@@ -167,7 +167,7 @@ def test_model_round_trips_through_predict_cli(tiny_model, capsys):
     out = json.loads(capsys.readouterr().out)
     screened = predict_grasps(load_model(res.model), state=samples[1].state,
                               screen_gripper=ParallelJawGripper())
-    assert out["screen"] is True
+    assert out["settings"]["screen"] is True and out["method"] == "gnn"
     for gj, pose in zip(out["grasps"], screened.poses, strict=True):
         np.testing.assert_allclose(gj["position"], pose.position)
 
@@ -246,8 +246,8 @@ def test_adjacent_pairing_takes_corners_that_share_an_edge(tiny_model):
 
 
 def _flat_towel_pairing(cand_vertices, gr_of):
-    """_adjacent_pair on a flat towel whose network calls exactly the corner clusters key."""
-    from graspsmith.cloth.estimate.gnn import ADJACENT_GEODESIC, _adjacent_pair
+    """adjacent_pair on a flat towel whose network calls exactly the corner clusters key."""
+    from graspsmith.cloth.estimate.pairing import ADJACENT_GEODESIC, adjacent_pair
 
     st = flat_state(make_cloth("towel", resolution=15))
     g = mesh_graph(st.vertices, st.asset.faces)
@@ -258,7 +258,7 @@ def _flat_towel_pairing(cand_vertices, gr_of):
     for v, x in gr_of.items():
         gr[v] = x
     cands = [(int(v), None) for v in cand_vertices]
-    return st, _adjacent_pair(st, g, cands, gr, key, ADJACENT_GEODESIC["towel"], 0.2)
+    return st, adjacent_pair(st, g, cands, gr, key, ADJACENT_GEODESIC["towel"], 0.2)
 
 
 def test_adjacent_pair_prefers_a_grasp_near_the_adjacent_corner_to_the_diagonal_one():
@@ -286,7 +286,7 @@ def test_adjacent_pair_prefers_a_grasp_near_the_adjacent_corner_to_the_diagonal_
 
 def test_adjacent_pair_is_none_without_a_key_vertex_in_the_band():
     """Only C1's own cluster is called key: nothing lies 0.45-0.85 m from a candidate."""
-    from graspsmith.cloth.estimate.gnn import ADJACENT_GEODESIC, _adjacent_pair
+    from graspsmith.cloth.estimate.pairing import ADJACENT_GEODESIC, adjacent_pair
 
     st = flat_state(make_cloth("towel", resolution=15))
     g = mesh_graph(st.vertices, st.asset.faces)
@@ -294,7 +294,7 @@ def test_adjacent_pair_is_none_without_a_key_vertex_in_the_band():
     key = np.zeros(len(st.vertices))
     key[c1] = 1.0
     cands = [(int(c1[0]), None), (int(np.asarray(st.asset.clusters["C3"])[0]), None)]
-    assert _adjacent_pair(st, g, cands, np.ones(len(key)), key, ADJACENT_GEODESIC["towel"], 0.2) is None
+    assert adjacent_pair(st, g, cands, np.ones(len(key)), key, ADJACENT_GEODESIC["towel"], 0.2) is None
 
 
 def test_tshirt_adjacent_band_pairs_the_mirror_shoulder_not_the_sleeve_or_the_hem():
@@ -303,7 +303,7 @@ def test_tshirt_adjacent_band_pairs_the_mirror_shoulder_not_the_sleeve_or_the_he
     vertex of one hem corner has a partner in the band on the other, and no sleeve-end vertex
     has a key vertex in the band of its own shoulder."""
     from graspsmith.cloth.assets import cluster_key_points
-    from graspsmith.cloth.estimate.gnn import ADJACENT_GEODESIC, _adjacent_pair, _mesh_geodesics
+    from graspsmith.cloth.estimate.pairing import ADJACENT_GEODESIC, adjacent_pair, mesh_geodesics
 
     st = flat_state(make_cloth("tshirt"))
     g = mesh_graph(st.vertices, st.asset.faces)
@@ -317,12 +317,12 @@ def test_tshirt_adjacent_band_pairs_the_mirror_shoulder_not_the_sleeve_or_the_he
     cands = [at["C5"], at["C9"], at["C7"], at["C6"]]  # shoulder, its sleeve, its hem, mirror
     gr = np.zeros(len(st.vertices))
     gr[cands] = [0.5, 1.0, 1.0, 0.4]
-    ab = _adjacent_pair(st, g, [(v, None) for v in cands], gr, key, band, 0.2)
+    ab = adjacent_pair(st, g, [(v, None) for v in cands], gr, key, band, 0.2)
     assert ab is not None and {cands[ab[0]], cands[ab[1]]} == {at["C5"], at["C6"]}
-    hem = _mesh_geodesics(st, cl["C7"])[:, cl["C8"]]
+    hem = mesh_geodesics(st, cl["C7"])[:, cl["C8"]]
     assert (((hem >= band[0]) & (hem <= band[1])).any(axis=1)).all()
     for shoulder, sleeve in (("C5", "C9"), ("C6", "C10")):
-        d = _mesh_geodesics(st, cl[sleeve])[:, cl[shoulder]]
+        d = mesh_geodesics(st, cl[sleeve])[:, cl[shoulder]]
         assert not ((d >= band[0]) & (d <= band[1])).any()
 
 

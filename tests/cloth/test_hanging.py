@@ -17,7 +17,7 @@ import pytest
 
 from graspsmith.cloth.assets import make_cloth
 from graspsmith.cloth.camera import DepthCamera, render_point_cloud
-from graspsmith.cloth.evaluate.eval_cfg import EvalCfg
+from graspsmith.cloth.evaluate.eval_cfg import ClothEvalCfg
 from graspsmith.cloth.evaluate.grasp import REASON_EMPTY, check_grasp
 from graspsmith.cloth.evaluate.gripper import GraspPose, ParallelJawGripper
 from graspsmith.cloth.evaluate.hanging import (
@@ -30,9 +30,9 @@ from graspsmith.cloth.evaluate.hanging import (
     held_grip,
     propose_second,
 )
-from graspsmith.cloth.evaluate.methods import OracleMethod, RandomMethod
 from graspsmith.cloth.evaluate.records import EvalSample
 from graspsmith.cloth.evaluate.runner import evaluate
+from graspsmith.cloth.methods import Observation, OracleMethod, PCAMethod, RandomMethod
 from graspsmith.cloth.simulate.shared import hang_start
 from graspsmith.cloth.types import ClothState
 from graspsmith.errors import ConfigError
@@ -71,10 +71,10 @@ class FixedSecond:
     target: int = -1
     name: str = field(default="fixed", init=False)
 
-    def propose(self, state, rng, gripper, table_z=0.0):  # table setting: not used here
+    def propose(self, obs):  # table setting: not used here
         raise AssertionError("a hanging trial must not ask for two table grasps")
 
-    def propose_second(self, state, held, rng, gripper, table_z=0.0) -> SecondGrasp:
+    def propose_second(self, obs, held) -> SecondGrasp:
         return SecondGrasp(pose=self.pose, target_vertex=self.target, label="fixed")
 
 
@@ -97,7 +97,7 @@ def test_held_grip_pins_the_held_vertex_and_closes_across_the_sheet(corner_state
 def test_failed_second_grasp_keeps_the_hanging_coverage(corner_state):
     off = GraspPose.from_axes([0.5, 0.5, 0.5], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])  # no cloth there
     rep = evaluate(FixedSecond(off), [EvalSample("h0", corner_state, state_kind="hanging")],
-                   EvalCfg(render=0))
+                   ClothEvalCfg(render=0))
     r = rep.records[0]
     assert r.status == "ok" and r.setting == "hanging"
     assert r.grasp_success == [True, False]
@@ -116,7 +116,7 @@ def test_failed_second_grasp_keeps_the_hanging_coverage(corner_state):
 
 def test_second_grasp_on_the_held_cloth_only_does_not_lift(corner_state):
     held = held_grip(corner_state, G)
-    rep = evaluate(FixedSecond(held.pose), [EvalSample("h0", corner_state)], EvalCfg(render=0))
+    rep = evaluate(FixedSecond(held.pose), [EvalSample("h0", corner_state)], ClothEvalCfg(render=0))
     r = rep.records[0]
     assert r.setting == "hanging"  # from the state's info
     assert r.grasp_success == [True, False]
@@ -134,7 +134,7 @@ def test_bad_held_vertex_is_an_error_record_and_the_batch_goes_on(towel, corner_
     samples = [EvalSample("bad", bad, state_kind="hanging"),
                EvalSample("good", corner_state, state_kind="hanging")]
     off = GraspPose.from_axes([0.5, 0.5, 0.5], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
-    rep = evaluate(FixedSecond(off), samples, EvalCfg(render=0))
+    rep = evaluate(FixedSecond(off), samples, ClothEvalCfg(render=0))
     assert [r.status for r in rep.records] == ["error", "ok"]
     assert rep.records[0].reason.startswith("ConfigError") and rep.records[0].setting == "hanging"
     assert re.search(why, rep.records[0].reason)
@@ -146,21 +146,19 @@ def test_method_without_a_hanging_grasp_is_an_error_record(corner_state):
     class TableOnly:
         name: str = "table_only"
 
-        def propose(self, state, rng, gripper, table_z=0.0):
+        def propose(self, obs):
             raise AssertionError("not asked")
 
     rep = evaluate(TableOnly(), [EvalSample("h0", corner_state, state_kind="hanging")],
-                   EvalCfg(render=0))
+                   ClothEvalCfg(render=0))
     assert rep.records[0].status == "error"
     assert "no second grasp for a hanging cloth" in rep.records[0].reason
     with pytest.raises(ConfigError, match="table_only"):
-        propose_second(TableOnly(), corner_state, held_grip(corner_state, G),
-                       np.random.default_rng(0), G)
+        propose_second(TableOnly(), Observation(corner_state, np.random.default_rng(0), G),
+                       held_grip(corner_state, G))
 
 
 def test_proposers_on_a_hanging_point_cloud(towel, corner_state):
-    from graspsmith.cloth.estimate.methods import PCAMethod
-
     st = corner_state
     cam = DepthCamera(position=(0.0, -1.2, 0.7), look_at=(0.0, 0.0, 0.7))  # facing the sheet
     pc = render_point_cloud(st.vertices, towel.faces, cam)
@@ -168,18 +166,18 @@ def test_proposers_on_a_hanging_point_cloud(towel, corner_state):
     held = held_grip(st, G)
     rng = np.random.default_rng(0)
     for _ in range(5):
-        r = propose_second(RandomMethod(), st, held, rng, G, point_cloud=pc)
+        r = propose_second(RandomMethod(), Observation(st, rng, G, point_cloud=pc), held)
         assert r.label == "cloud-point"
         assert np.linalg.norm(st.vertices[r.target_vertex] - st.vertices[held.vertex]) > 0.05
         z = r.pose.approach
         q = r.pose.position - RandomMethod().grasp_depth * z
         np.testing.assert_allclose(np.cross(z, q - np.asarray(cam.position)), 0.0, atol=1e-9)
         assert abs(r.pose.closing[2]) < 1e-9  # jaws horizontal
-    p = propose_second(PCAMethod(threshold=0.16), st, held, rng, G, point_cloud=pc)
+    p = propose_second(PCAMethod(threshold=0.16), Observation(st, rng, G, point_cloud=pc), held)
     assert 0 <= p.target_vertex < len(st.vertices)
     assert p.label in ("sharp-point", "sharpest-point")
     # the oracle aims at a corner adjacent to the held one, and the checker accepts it
-    o = propose_second(OracleMethod(), st, held, rng, G, camera=cam)
+    o = propose_second(OracleMethod(), Observation(st, rng, G, camera=cam), held)
     assert o.label in ("C2", "C4")
     assert check_grasp(st, o.pose, G).success
 
@@ -195,7 +193,7 @@ def test_hanging_trial_stretches_from_the_held_corner(tmp_path, corner_state):
     """End to end in Blender: the oracle's second grasp holds, both grippers rise to one
     height and pull apart, coverage on the vertical plane through them."""
     pytest.importorskip("bpy")
-    cfg = EvalCfg(render=1, settle_time=0.5)
+    cfg = ClothEvalCfg(render=1, settle_time=0.5)
     rep = evaluate(OracleMethod(), [EvalSample("h0", corner_state, state_kind="hanging")], cfg,
                    out=tmp_path / "rep")
     r = rep.records[0]

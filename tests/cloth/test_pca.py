@@ -10,7 +10,6 @@ import pytest
 from graspsmith.cloth.assets import make_cloth
 from graspsmith.cloth.camera import DepthCamera, render_point_cloud
 from graspsmith.cloth.estimate.frame import gram_schmidt_frame, pose_from_thesis_frame
-from graspsmith.cloth.estimate.methods import PCAMethod
 from graspsmith.cloth.estimate.pca import (
     PCACfg,
     estimate_grasps,
@@ -18,6 +17,7 @@ from graspsmith.cloth.estimate.pca import (
     symmetric_eigenvalues,
 )
 from graspsmith.cloth.evaluate.gripper import ParallelJawGripper
+from graspsmith.cloth.methods import Observation, PCAMethod
 from graspsmith.cloth.types import ClothState
 from graspsmith.errors import ConfigError, GraspsmithError
 
@@ -164,12 +164,12 @@ def test_pca_method_uses_the_point_cloud():
     st = _crumpled_towel()
     cam = DepthCamera(position=(0.0, -0.6, 1.2))
     pc = render_point_cloud(st.vertices, st.asset.faces, cam)
-    m = PCAMethod(threshold=0.16, point_cloud=pc)
-    prop = m.propose(st, np.random.default_rng(0), ParallelJawGripper())
+    m = PCAMethod(threshold=0.16)
+    prop = m.propose(Observation(st, np.random.default_rng(0), ParallelJawGripper(), point_cloud=pc))
     assert prop.target_vertices.shape == (2,)
     assert set(prop.target_vertices.tolist()) <= set(pc.vertex_index.tolist())
     with pytest.raises(ConfigError, match="point cloud"):
-        PCAMethod().propose(st, np.random.default_rng(0), ParallelJawGripper())
+        PCAMethod().propose(Observation(st, np.random.default_rng(0), ParallelJawGripper()))
 
 
 class _StillEngine:
@@ -186,16 +186,16 @@ class _StillEngine:
 
 
 def test_runner_hands_the_point_cloud_to_pca(tmp_path):
-    from graspsmith.cloth.evaluate.eval_cfg import EvalCfg
-    from graspsmith.cloth.evaluate.methods import make_method
+    from graspsmith.cloth.evaluate.eval_cfg import ClothEvalCfg
     from graspsmith.cloth.evaluate.records import EvalSample
     from graspsmith.cloth.evaluate.runner import evaluate
+    from graspsmith.cloth.methods import make_method
 
     st = _crumpled_towel()
     cam = DepthCamera(position=(0.0, -0.6, 1.2))
     pc = render_point_cloud(st.vertices, st.asset.faces, cam)
     s = EvalSample(sample_id="s0", state=st, camera=cam, point_cloud=pc)
-    rep = evaluate(make_method("pca", threshold=0.16), [s], EvalCfg(render=0), out=tmp_path / "r",
+    rep = evaluate(make_method("pca", threshold=0.16), [s], ClothEvalCfg(render=0), out=tmp_path / "r",
                    engine=_StillEngine())
     rec = rep.records[0]
     assert rec.status == "ok", rec.reason

@@ -1,4 +1,8 @@
-"""``graspsmith cloth evaluate``: dual-arm grasp-and-stretch evaluation of a grasp method."""
+"""``graspsmith cloth evaluate``: dual-arm grasp-and-stretch evaluation of a grasp method.
+
+``--method`` and the method flags come from the method registry
+(:mod:`graspsmith.cloth.methods.registry`), so a registered method is evaluated the same way.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +10,8 @@ import argparse
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    from graspsmith.cloth.methods import add_method_arguments
+
     p = sub.add_parser(
         "evaluate", help="grasp, lift and stretch stored cloth samples; coverage and grasp success",
         description="For every stored sample in --data the method proposes two grasps; each is "
@@ -14,23 +20,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "simulate --state hanging) is the competition setting: the first gripper "
                     "holds the sample's held vertex, the method proposes the second grasp "
                     "(pca, random, oracle), both grippers rise to one height and pull apart. "
-                    "Writes metrics.json, "
-                    "trials.jsonl, trials/*.json|png and coverage.png into --out. Rerunning "
-                    "the same command resumes.",
+                    "Writes metrics.json, trials.jsonl, trials/*.json|png and coverage.png into "
+                    "--out. Rerunning the same command resumes. A stretch that explodes in "
+                    "the simulator counts as a failed trial (the cloth as it lay).",
     )
-    p.add_argument("--method", choices=("random", "oracle", "pca", "gnn"), required=True)
-    p.add_argument("--threshold", type=float, default=0.20,
-                   help="pca: surface-variation threshold (thesis: 0.16, 0.20, 0.24, 0.28)")
-    p.add_argument("--model", default=None, help="gnn: model file (cloth train --out DIR/model.pt)")
-    p.add_argument("--screen", action="store_true",
-                   help="gnn: collision-aware choice among the best nodes on the model's own "
-                        "input (mesh models: the grasp checker on the mesh; point-cloud models: "
-                        "free space seen by the camera); a variant, the plain estimator is the "
-                        "default")
-    p.add_argument("--pair", choices=("separation", "adjacent"), default="separation",
-                   help="gnn (mesh models): pair the two grasps by horizontal separation, or "
-                        "prefer two key clusters that open the cloth: towel corners sharing an edge, "
-                        "the T-shirt's two shoulders or two hem corners (distance along the mesh)")
+    add_method_arguments(p)
     p.add_argument("--data", required=True, help="directory of sample_*.h5 (cloth simulate --out)")
     p.add_argument("--out", required=True, help="report directory")
     p.add_argument("--seed", type=int, default=0, help="seed of the method's randomness")
@@ -50,26 +44,38 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_run)
 
 
+def data_cloth_type(data: str) -> str | None:
+    """The cloth type of the first readable sample in ``data`` (None: none is readable)."""
+    from graspsmith.cloth.evaluate.samples import iter_samples
+
+    return next((s.state.asset.cloth_type for s in iter_samples(data) if s.state is not None), None)
+
+
 def _run(args: argparse.Namespace) -> int:
     import sys
 
     import torch
 
-    from graspsmith.cloth.evaluate.eval_cfg import EvalCfg
-    from graspsmith.cloth.evaluate.methods import make_method
+    from graspsmith.cloth.evaluate.eval_cfg import ClothEvalCfg
     from graspsmith.cloth.evaluate.runner import evaluate
     from graspsmith.cloth.evaluate.samples import iter_samples, list_sample_files
-    from graspsmith.errors import ConfigError, StoreError
+    from graspsmith.cloth.methods import method_from_args, method_spec
+    from graspsmith.errors import StoreError
 
     torch.set_num_threads(max(1, args.threads))
 
-    cfg = EvalCfg(engine=args.engine, lift_height=args.lift_height,
-                  stretch_width=args.stretch_width, settle_time=args.settle_time,
-                  coverage_resolution=args.resolution, seed=args.seed,
-                  max_trials=args.max_trials, render=args.render)
+    cfg = ClothEvalCfg(engine=args.engine, lift_height=args.lift_height,
+                       stretch_width=args.stretch_width, settle_time=args.settle_time,
+                       coverage_resolution=args.resolution, seed=args.seed,
+                       max_trials=args.max_trials, render=args.render)
     total = len(list_sample_files(args.data))
     if args.max_trials is not None:
         total = min(total, args.max_trials)
+    context = {}
+    if "cloth_type" in method_spec(args.method).context:
+        context["cloth_type"] = data_cloth_type(args.data)
+    # a bad option, a missing or foreign model: one error line, before any trial
+    method = method_from_args(args, **context)
     progress = None
     if not args.no_progress:
         from tqdm import tqdm
@@ -77,20 +83,7 @@ def _run(args: argparse.Namespace) -> int:
         def progress(it):
             return tqdm(it, total=total, desc=f"cloth evaluate {args.method}", unit="trial")
 
-    kwargs: dict = {}
-    if args.method == "pca":
-        kwargs["threshold"] = args.threshold
-    elif args.method == "gnn":
-        if not args.model:
-            raise ConfigError("--method gnn needs --model (cloth train --out DIR: DIR/model.pt)")
-        from graspsmith.cloth.estimate.gnn import load_model
-
-        load_model(args.model)  # a missing or foreign model file: one error line, before any trial
-        kwargs["model"] = args.model
-        kwargs["screen"] = bool(args.screen)
-        kwargs["pair"] = args.pair
-    rep = evaluate(make_method(args.method, **kwargs), iter_samples(args.data), cfg, out=args.out,
-                   progress=progress)
+    rep = evaluate(method, iter_samples(args.data), cfg, out=args.out, progress=progress)
     m = rep.metrics
 
     def fmt(x):
@@ -98,8 +91,10 @@ def _run(args: argparse.Namespace) -> int:
 
     print(f"{rep.out}: {m['n_trials']} trials ({rep.n_new} new), grasp success "
           f"{fmt(m['grasp_success_rate'])}, coverage mean {fmt(m['coverage_mean'])} median "
-          f"{fmt(m['coverage_median'])}; {m['n_sample_errors']} unreadable samples, "
-          f"{m['n_sim_errors']} simulation failures, {m['n_errors']} other errors", file=sys.stdout)
+          f"{fmt(m['coverage_median'])}; {m['n_sim_failed']} stretches failed in the simulator "
+          f"(counted, coverage as the cloth lay; without them: coverage mean "
+          f"{fmt(m['without_sim_failed']['coverage_mean'])}); {m['n_sample_errors']} unreadable "
+          f"samples, {m['n_errors']} other errors", file=sys.stdout)
     if m["n_trials"] == 0:  # nothing could be evaluated: not a result
         bad = next((r for r in rep.records if r.status != "ok"), None)
         why = f"; first: {bad.sample_id}: {' '.join(bad.reason.split())}" if bad is not None else ""

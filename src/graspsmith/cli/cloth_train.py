@@ -20,13 +20,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, help="model directory")
     p.add_argument("--input", dest="input_mode", choices=("mesh", "pointcloud"), default="mesh",
                    help="graph of the simulated mesh (thesis) or of the partial point cloud")
-    p.add_argument("--epochs", type=int, default=200)
+    p.add_argument("--epochs", type=int, default=None,
+                   help="passes over the training graphs (default: those of the published "
+                        "models, 80 for mesh and 50 for point-cloud graphs)")
     p.add_argument("--lr", type=float, default=3e-3)
     p.add_argument("--batch", type=int, default=8, help="graphs per optimiser step")
     p.add_argument("--hidden", type=int, default=64)
     p.add_argument("--layers", type=int, default=4)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--val-fraction", type=float, default=0.2)
+    p.add_argument("--val-fraction", type=float, default=0.1,
+                   help="held out of --data for validation when no --val is given (published "
+                        "models: 0.1)")
     p.add_argument("--no-augment", action="store_true",
                    help="no random yaw / mirror of the training graphs")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")

@@ -279,5 +279,26 @@ def read_sample(path: str | Path, *, require_checksum: bool = False) -> ClothSam
         raise StoreError(f"{path}: corrupted or incomplete cloth sample ({type(exc).__name__}: {exc})") from exc
 
 
-__all__ = ["FORMAT_NAME", "FORMAT_VERSION", "SCORE_MODES", "ClothSample", "compute_scores",
-           "read_sample", "verify_sample", "write_sample"]
+#: Samples shipped with the package (``<name>.h5`` + its ``.sha256``), e.g. ``towel``.
+BUNDLED_DIR = Path(__file__).resolve().parent / "samples"
+
+
+def resolve_sample(name_or_path: str | Path) -> Path:
+    """A sample file: ``name_or_path`` if it is a file, else the bundled sample of that name
+    (:data:`BUNDLED_DIR`).
+
+    Raises:
+        StoreError: neither (the message lists the bundled names).
+    """
+    p = Path(name_or_path)
+    if p.is_file():
+        return p
+    b = BUNDLED_DIR / f"{name_or_path}.h5"
+    if b.is_file():
+        return b
+    have = ", ".join(sorted(x.stem for x in BUNDLED_DIR.glob("*.h5"))) or "none"
+    raise StoreError(f"{str(p)!r}: no such sample file, nor a bundled sample (bundled: {have})")
+
+
+__all__ = ["BUNDLED_DIR", "FORMAT_NAME", "FORMAT_VERSION", "SCORE_MODES", "ClothSample",
+           "compute_scores", "read_sample", "resolve_sample", "verify_sample", "write_sample"]

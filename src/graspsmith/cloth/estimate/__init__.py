@@ -5,26 +5,24 @@ Public API::
     from graspsmith.cloth.estimate import (
         PCACfg, estimate_grasps, local_pca,        # PCA (pca.py)
         gram_schmidt_frame,                        # the thesis's grasp frame (frame.py)
-        PCAMethod, GNNMethod,                      # as evaluation methods (methods.py)
     )
+
+As evaluation methods they are in :mod:`graspsmith.cloth.methods` (``pca``, ``gnn``).
 
 The GNN (``gnn.py``, ``train.py``) imports torch and torch-geometric on use.
 """
 
 from __future__ import annotations
 
-from graspsmith.cloth.estimate.exceptions import EstimateInputError, ModelFileError
 from graspsmith.cloth.estimate.frame import gram_schmidt_frame, pose_from_thesis_frame
-from graspsmith.cloth.estimate.methods import GNNMethod, PCAMethod
 from graspsmith.cloth.estimate.pca import PCACfg, PCAGrasp, estimate_grasps, local_pca
+from graspsmith.errors import EstimateInputError, ModelFileError
 
 __all__ = [
     "EstimateInputError",
-    "GNNMethod",
     "ModelFileError",
     "PCACfg",
     "PCAGrasp",
-    "PCAMethod",
     "estimate_grasps",
     "gram_schmidt_frame",
     "local_pca",

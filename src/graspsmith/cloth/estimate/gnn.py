@@ -24,19 +24,17 @@ closing along the predicted direction (``v`` of the Gram-Schmidt frame,
     graph_cfg (k_graph, max_nodes), train_cfg, history, state_dict
 
 A file of another format or a newer version, or one used on another cloth type, raises
-:class:`~graspsmith.cloth.estimate.exceptions.ModelFileError` (one line).
+:class:`~graspsmith.errors.ModelFileError` (one line).
 """
 
 from __future__ import annotations
 
-import functools
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from graspsmith.cloth.estimate.exceptions import ModelFileError
 from graspsmith.cloth.estimate.graph import (
     FEASIBLE_GROUPS,
     GROUPS,
@@ -45,7 +43,9 @@ from graspsmith.cloth.estimate.graph import (
     N_FEATURES_BY_MODE,
     NodeGraph,
 )
-from graspsmith.errors import ConfigError, DependencyMissingError
+from graspsmith.cloth.estimate.pairing import ADJACENT_GEODESIC, ADJACENT_SIGMA, adjacent_pair
+from graspsmith.cloth.evaluate.grasp import SECOND_LAYER_DISTANCE
+from graspsmith.errors import ConfigError, DependencyMissingError, ModelFileError
 
 MODEL_FORMAT = "graspsmith.cloth_gnn"
 MODEL_FORMAT_VERSION = 1
@@ -220,12 +220,6 @@ def _zero_subnormal(net) -> None:
                 v[v.abs() < torch.finfo(v.dtype).tiny] = 0.0
 
 
-@functools.lru_cache(maxsize=4)
-def load_model_cached(path: str) -> GNNEstimator:
-    """:func:`load_model` once per path per process (evaluation runs many trials)."""
-    return load_model(path)
-
-
 def mean_adjacency(edge_index: np.ndarray, n: int):
     """The graph as the sparse operand of ``SAGEConv``'s mean aggregation.
 
@@ -295,6 +289,7 @@ class GNNGrasp:
         nodes: (2,) int node index of each grasp.
         labels: predicted group name of each grasped node.
         graspability: (N,) float per-node P(feasible group) x (1 + score) / 2.
+        positions: (N, 3) float the graph's node positions, world frame [m].
     """
 
     poses: tuple
@@ -302,6 +297,7 @@ class GNNGrasp:
     nodes: np.ndarray
     labels: tuple[str, str]
     graspability: np.ndarray
+    positions: np.ndarray
 
 
 def _pose_at(g: NodeGraph, i: int, v: np.ndarray, table_z: float, grasp_depth: float):
@@ -316,81 +312,12 @@ def _pose_at(g: NodeGraph, i: int, v: np.ndarray, table_z: float, grasp_depth: f
     return pose_from_thesis_frame(tip, gram_schmidt_frame([0.0, 0.0, -1.0], v))
 
 
-#: Geodesic distance band [m] along the mesh of two key clusters that open the cloth when
-#: held apart, for ``pair="adjacent"``. Towels: two corners that share an edge (0.7 m on a
-#: towel, 0.7 or 1.0 m on the large towel; a diagonal is 0.99 / 1.22 m). T-shirt: the two
-#: shoulders or the two hem corners (:data:`~graspsmith.cloth.evaluate.methods.STRETCH_PAIRS`).
-#: On the flat T-shirt's mesh their vertices lie 0.34-0.52 and 0.41-0.52 m apart; a shoulder
-#: and its own sleeve end 0.28-0.43 m, a shoulder and its own hem corner 0.61 m or more, a hem
-#: corner and its own sleeve end 0.59 m or more. So the band starts above the sleeve and
-#: ends below the rest: every hem-corner vertex and 7 of the 9 of each shoulder have a
-#: partner vertex in it. Measured on 103 held-out T-shirts it changes nothing (coverage 0.62
-#: with the screen, paired so or not): the T-shirt model calls a median of 258 vertices key,
-#: 80 % of them outside every key cluster (``docs/results.md``).
-ADJACENT_GEODESIC: dict[str, tuple[float, float]] = {
-    "towel": (0.45, 0.85),
-    "towel_large": (0.45, 1.1),
-    "tshirt": (0.44, 0.58),
-}
 PAIR_RULES: tuple[str, ...] = ("separation", "adjacent")
 #: Default ``screen_top`` per input mode (``benchmarks/cloth_screen_top.py``, 40 held-out
 #: large towels). Mesh model, adjacent pairing: with 30 nodes both grasps pass the checker in
 #: 88 % of the states, with 100 in 100 % (113 -> 354 CPU ms per prediction). Point-cloud
 #: model: 97 % with either (39 -> 82 ms), so it keeps 30.
 SCREEN_TOP: dict[str, int] = {"mesh": 100, "pointcloud": 30}
-
-
-def _mesh_geodesics(state, sources: np.ndarray) -> np.ndarray:
-    """(S, V) shortest-path lengths [m] over the deformed mesh's edges from ``sources``
-    (cloth barely stretches, so they approximate distances in the flat cloth)."""
-    import scipy.sparse as sp
-    from scipy.sparse.csgraph import dijkstra
-
-    from graspsmith.cloth.assets import mesh_edges
-
-    v = np.asarray(state.vertices, np.float64)
-    e = mesh_edges(np.asarray(state.asset.faces, np.int64))
-    w = np.linalg.norm(v[e[:, 0]] - v[e[:, 1]], axis=1)
-    A = sp.coo_matrix((w, (e[:, 0], e[:, 1])), shape=(len(v), len(v))).tocsr()
-    return dijkstra(A, directed=False, indices=sources)
-
-
-#: Length scale [m] of "near the adjacent corner" in :func:`_adjacent_pair`.
-ADJACENT_SIGMA = 0.05
-
-
-def _adjacent_pair(state, g: NodeGraph, cands: list, gr: np.ndarray, key: np.ndarray,
-                   band: tuple[float, float], min_separation: float) -> tuple[int, int] | None:
-    """Indices into ``cands`` of the pair for ``pair="adjacent"`` (mesh mode), or None.
-
-    Arm ``a`` should hold a corner and arm ``b`` a corner that shares an edge with it (T-shirt:
-    a shoulder and the other shoulder, or a hem corner and the other one), or, when
-    that corner has no accepted grasp (occluded, or under another layer), the accepted node
-    nearest to it. So over ordered candidate pairs at least ``min_separation`` apart this
-    maximises ``gr[a] + A(a, b)`` with ``A(a, b) = max_c key[c] exp(-geo(b, c) / sigma)``
-    over the vertices ``c`` the network calls key-cluster vertices (``key > 0.5``, occluded
-    ones included) whose geodesic from ``a`` lies in ``band``; ``geo`` is the distance along
-    the deformed mesh, ``sigma`` :data:`ADJACENT_SIGMA`. ``A`` is 1 when ``b`` is on such a
-    corner and falls off as it lies farther from it. None when no key vertex is in ``band``
-    of any candidate.
-    """
-    ids = np.array([i for i, _ in cands])
-    geo = _mesh_geodesics(state, g.vertex_ids[ids])  # (C, V), over the mesh's vertices
-    kv = np.flatnonzero(key > 0.5)  # node = vertex in mesh mode
-    if len(kv) == 0:
-        return None
-    gk = geo[:, g.vertex_ids[kv]]  # (C, K)
-    in_band = (gk >= band[0]) & (gk <= band[1])  # key vertex k is adjacent-corner-like for a
-    near = key[kv][None, :] * np.exp(-gk / ADJACENT_SIGMA)  # (C, K): b near key vertex k
-    # A[a, b] = max_k in_band[a, k] * near[b, k]
-    A = np.max(np.where(in_band[:, None, :], near[None, :, :], 0.0), axis=2)  # (C, C)
-    hd = np.linalg.norm(g.positions[ids, None, :2] - g.positions[None, ids, :2], axis=-1)
-    ok = (hd >= min_separation) & (A > 0.0)  # A > 0: some key vertex is in a's band
-    if not ok.any():
-        return None
-    tot = np.where(ok, gr[ids][:, None] + A, -np.inf)
-    ia, ib = np.unravel_index(int(np.argmax(tot)), tot.shape)
-    return int(ia), int(ib)
 
 
 def graspability(est: GNNEstimator, prob: np.ndarray, score: np.ndarray) -> np.ndarray:
@@ -408,27 +335,14 @@ def node_poses(g: NodeGraph, i: int, direction: np.ndarray, table_z: float = 0.0
                  for v in (direction, np.cross([0.0, 0.0, 1.0], direction)))
 
 
-#: A mesh-mode screen rejects a grasp whose jaws would also hold a vertex this far [m] from
-#: the target in the rest shape: another layer of the cloth (a corner lying under a fold).
-#: Such a grasp holds, but the pull stops when that second layer goes taut: on 101 held-out
-#: towels 19 of the 101 stretches of the screened, adjacent-paired mesh model were stopped
-#: so. Vertices of the target's own layer between the 85 mm jaws lie within about 90 mm.
-SECOND_LAYER_DISTANCE = 0.1
-
-
 def _screen(est: GNNEstimator, state, point_cloud, gripper, table_z: float):
     """(pose, vertex) -> bool: the screen of ``predict_grasps`` on the model's own input."""
     if est.input_mode == "mesh":
-        from graspsmith.cloth.evaluate.grasp import check_grasp
+        from graspsmith.cloth.evaluate.grasp import check_grasp, holds_one_layer
 
-        rest = np.asarray(state.asset.rest_vertices, np.float64)
-
-        def mesh_passes(pose, vertex: int) -> bool:
+        def mesh_passes(pose, vertex: int) -> bool:  # accepted, and one layer held
             c = check_grasp(state, pose, gripper, table_z)
-            if not c.success:
-                return False
-            spread = np.linalg.norm(rest[np.asarray(c.captured, np.int64)] - rest[vertex], axis=1)
-            return bool(spread.max(initial=0.0) <= SECOND_LAYER_DISTANCE)
+            return c.success and holds_one_layer(state, c.captured, vertex)
 
         return mesh_passes
     from graspsmith.cloth.estimate.free_space import DepthView, camera_screen, swept_samples
@@ -465,7 +379,7 @@ def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: flo
             arm 1 on one at a distance along the mesh in :data:`ADJACENT_GEODESIC` (towels:
             two corners sharing an edge, since pulling them apart opens the towel and a
             diagonal pair does not; T-shirt: the two shoulders or the two hem corners), or
-            as near it as an accepted grasp gets (:func:`_adjacent_pair`), among the
+            as near it as an accepted grasp gets (:func:`~graspsmith.cloth.estimate.pairing.adjacent_pair`), among the
             ``screen_top`` best nodes; else as ``"separation"``.
     Raises:
         ModelFileError: the state is of another cloth type than the model's.
@@ -523,13 +437,14 @@ def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: flo
     band = ADJACENT_GEODESIC.get(est.cloth_type)
     if pair == "adjacent" and band is not None and len(cands) >= 2:
         key = 1.0 - prob[:, est.groups.index("G_none")]  # (V,) P(key-cluster vertex)
-        ab = _adjacent_pair(state, g, cands, gr, key, band, min_separation)
+        ab = adjacent_pair(state, g, cands, gr, key, band, min_separation)
         if ab is not None:
             ia, ib = ab
             nodes, poses = [int(cands[ia][0]), int(cands[ib][0])], [cands[ia][1], cands[ib][1]]
     labels = tuple(est.groups[int(np.argmax(prob[i, 1:])) + 1] for i in nodes)
     return GNNGrasp(poses=(poses[0], poses[1]), target_vertices=g.vertex_ids[nodes].copy(),
-                    nodes=np.array(nodes), labels=(labels[0], labels[1]), graspability=gr)
+                    nodes=np.array(nodes), labels=(labels[0], labels[1]), graspability=gr,
+                    positions=g.positions)
 
 
 __all__ = [
@@ -547,7 +462,6 @@ __all__ = [
     "graph_for",
     "graspability",
     "load_model",
-    "load_model_cached",
     "mean_adjacency",
     "node_poses",
     "predict_grasps",

@@ -49,8 +49,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from graspsmith.cloth.estimate.exceptions import EstimateInputError
-from graspsmith.errors import ConfigError
+from graspsmith.errors import ConfigError, EstimateInputError
 
 INPUT_MODES: tuple[str, ...] = ("mesh", "pointcloud")
 #: Group names per cloth type; index = class id (0 = G_none).

@@ -36,10 +36,9 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from graspsmith.cloth.estimate.exceptions import EstimateInputError
 from graspsmith.cloth.estimate.frame import gram_schmidt_frame, pose_from_thesis_frame
 from graspsmith.cloth.evaluate.gripper import GraspPose
-from graspsmith.errors import ConfigError, NonFiniteError, ShapeError
+from graspsmith.errors import ConfigError, EstimateInputError, NonFiniteError, ShapeError
 
 #: The surface-variation thresholds compared in the thesis.
 THESIS_THRESHOLDS: tuple[float, ...] = (0.16, 0.20, 0.24, 0.28)

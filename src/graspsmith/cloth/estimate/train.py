@@ -26,16 +26,23 @@ import time
 from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from graspsmith.cloth.estimate.exceptions import EstimateInputError
 from graspsmith.cloth.estimate.graph import GROUPS, INPUT_MODES, N_FEATURES, N_FEATURES_BY_MODE
-from graspsmith.errors import ConfigError, NonFiniteError, ShapeError, StoreError
+from graspsmith.errors import (
+    ConfigError,
+    EstimateInputError,
+    NonFiniteError,
+    ShapeError,
+    StoreError,
+)
 
 log = logging.getLogger(__name__)
 RUN_KIND = "cloth.train"
+#: Epochs when none are given: those of the published models (``docs/results.md``: mesh 80,
+#: point cloud 50, where the validation loss had flattened).
+DEFAULT_EPOCHS: dict[str, int] = {"mesh": 80, "pointcloud": 50}
 
 
 @dataclass(frozen=True)
@@ -44,7 +51,8 @@ class TrainCfg:
 
     Attributes:
         input_mode: ``"mesh"`` or ``"pointcloud"``.
-        epochs: passes over the training graphs [-].
+        epochs: passes over the training graphs [-] (None: :data:`DEFAULT_EPOCHS` of the
+            input mode).
         lr: Adam learning rate [-].
         weight_decay: Adam weight decay [-].
         batch_graphs: graphs per optimiser step [-].
@@ -61,14 +69,14 @@ class TrainCfg:
     """
 
     input_mode: str = "mesh"
-    epochs: int = 200
+    epochs: int | None = None
     lr: float = 3e-3
     weight_decay: float = 1e-5
     batch_graphs: int = 8
     hidden: int = 64
     layers: int = 4
     seed: int = 0
-    val_fraction: float = 0.2
+    val_fraction: float = 0.1
     k_graph: int = 8
     max_nodes: int = 2048
     w_score: float = 5.0
@@ -80,6 +88,8 @@ class TrainCfg:
     def __post_init__(self) -> None:
         if self.input_mode not in INPUT_MODES:
             raise ConfigError(f"TrainCfg.input_mode must be one of {INPUT_MODES}, got {self.input_mode!r}")
+        if self.epochs is None:
+            object.__setattr__(self, "epochs", DEFAULT_EPOCHS[self.input_mode])
         for name in ("epochs", "batch_graphs", "hidden", "layers", "k_graph", "max_nodes",
                      "checkpoint_every"):
             v = getattr(self, name)
@@ -204,6 +214,125 @@ def plot_history(history: list, path: Path) -> None:
     plt.close(fig)
 
 
+def _split(data: str | Path, val: str | Path | None, cfg: TrainCfg,
+           samples: tuple[list, list] | None) -> tuple[list, list, dict]:
+    """Training and validation items ``(path, in-memory sample or None)`` and the ``inputs``
+    record of ``run.json`` (file names and sizes, or the in-memory samples' seeds)."""
+    if samples is not None:
+        tr_items = [(Path(f"memory/{i}"), s) for i, s in enumerate(samples[0])]
+        va_items = [(Path(f"memory/val{i}"), s) for i, s in enumerate(samples[1])]
+        return tr_items, va_items, {"train": [f"{s.seed}:{s.sample_index}" for s in samples[0]],
+                                    "val": [f"{s.seed}:{s.sample_index}" for s in samples[1]]}
+    files = _files(data)
+    if val is not None:
+        tr_files, va_files = files, _files(val)
+    else:
+        perm = np.random.default_rng(cfg.seed).permutation(len(files))
+        n_val = int(round(cfg.val_fraction * len(files))) if len(files) > 1 else 0
+        va_files = [files[i] for i in sorted(perm[:n_val])]
+        tr_files = [files[i] for i in sorted(perm[n_val:])]
+    inputs = {"train": [[str(p), p.stat().st_size] for p in tr_files],
+              "val": [[str(p), p.stat().st_size] for p in va_files]}
+    return [(p, None) for p in tr_files], [(p, None) for p in va_files], inputs
+
+
+def _graphs(items: list, cfg: TrainCfg, skipped: list[dict]) -> tuple[list, set]:
+    """The labelled graphs of ``items`` and their cloth types; a sample that gives no graph
+    (e.g. the camera saw none of the cloth) is appended to ``skipped``."""
+    graphs, types = [], set()
+    for p, s in items:
+        try:
+            d, ct = sample_to_graph(p, cfg, s)
+        except (EstimateInputError, ShapeError, NonFiniteError) as exc:
+            log.warning("sample %s skipped: %s", p, exc)
+            skipped.append({"sample": str(p), "reason": f"{type(exc).__name__}: {exc}"})
+            continue
+        graphs.append(d)
+        types.add(ct)
+    return graphs, types
+
+
+def class_weights(graphs: list, n_groups: int, max_weight: float):
+    """(G,) float32 tensor: inverse class frequency of the training nodes, normalised to mean 1
+    over the classes present, capped at ``max_weight`` (absent classes 0)."""
+    import torch
+
+    counts = np.bincount(torch.cat([g.y_group for g in graphs]).numpy(), minlength=n_groups).astype(float)
+    w = np.where(counts > 0, counts.sum() / np.maximum(counts, 1) / n_groups, 0.0)
+    w = np.minimum(w / w[w > 0].mean(), max_weight)
+    return torch.tensor(w, dtype=torch.float32)
+
+
+@dataclass
+class _Progress:
+    """What a training run carries from epoch to epoch (and in ``checkpoint.pt``)."""
+
+    history: list
+    best_val: float = float("inf")
+    best_epoch: int = 0
+    best_state: dict | None = None
+    epoch: int = 0
+
+
+def _save_checkpoint(path: Path, net, opt, prog: _Progress) -> None:
+    import torch
+
+    from graspsmith.data.atomic import atomic_path
+
+    with atomic_path(path) as tmp:
+        torch.save({"epoch": prog.epoch, "state_dict": net.state_dict(),
+                    "optimizer": opt.state_dict(), "history": prog.history,
+                    "best_val": prog.best_val, "best_epoch": prog.best_epoch,
+                    "best_state": prog.best_state, "torch_rng": torch.get_rng_state()}, tmp)
+
+
+def _load_checkpoint(path: Path, net, opt) -> _Progress:
+    import torch
+
+    c = torch.load(path, map_location="cpu", weights_only=True)
+    net.load_state_dict(c["state_dict"])
+    opt.load_state_dict(c["optimizer"])
+    torch.set_rng_state(c["torch_rng"])
+    return _Progress(history=list(c["history"]), best_val=float(c["best_val"]),
+                     best_epoch=int(c["best_epoch"]), best_state=c["best_state"],
+                     epoch=int(c["epoch"]))
+
+
+def _mean_loss(net, graphs: list, class_w, cfg: TrainCfg) -> float | None:
+    """Mean loss per graph, one graph at a time, in eval mode (None without graphs)."""
+    import torch
+    from torch_geometric.data import Batch
+
+    if not graphs:
+        return None
+    net.eval()
+    with torch.no_grad():
+        tot = sum(float(_loss(net, Batch.from_data_list([g]), class_w, cfg)) for g in graphs)
+    return tot / len(graphs)
+
+
+def _train_epoch(net, opt, graphs: list, class_w, cfg: TrainCfg, epoch: int) -> float:
+    """One pass over the training graphs in a seeded order, augmented; the mean batch loss."""
+    from torch_geometric.data import Batch
+
+    net.train()
+    order = np.random.default_rng([cfg.seed, epoch]).permutation(len(graphs))
+    tot, nb = 0.0, 0
+    aug_rng = np.random.default_rng([cfg.seed, epoch, 1])
+    for i in range(0, len(order), cfg.batch_graphs):
+        batch_graphs = [graphs[j] for j in order[i:i + cfg.batch_graphs]]
+        if cfg.augment:
+            batch_graphs = [augment_graph(g, aug_rng) for g in batch_graphs]
+        batch = Batch.from_data_list(batch_graphs)
+        opt.zero_grad()
+        loss = _loss(net, batch, class_w, cfg)
+        loss.backward()
+        opt.step()
+        tot += float(loss.detach())
+        nb += 1
+    return tot / max(nb, 1)
+
+
 def train(data: str | Path, out: str | Path, cfg: TrainCfg, val: str | Path | None = None,
           progress: Callable[[Iterator], Iterator] | None = None,
           samples: tuple[list, list] | None = None) -> TrainResult:
@@ -223,54 +352,20 @@ def train(data: str | Path, out: str | Path, cfg: TrainCfg, val: str | Path | No
             with another configuration or other input files.
     """
     import torch
-    from torch_geometric.data import Batch
 
     from graspsmith.cloth.estimate.gnn import GNNCfg, build_network, save_model
-    from graspsmith.data.atomic import atomic_path, atomic_write_json, prepare_run_dir
+    from graspsmith.data.atomic import atomic_write_json, prepare_run_dir
 
     t_data = time.perf_counter()
-    if samples is None:
-        files = _files(data)
-        if val is not None:
-            tr_files, va_files = files, _files(val)
-        else:
-            perm = np.random.default_rng(cfg.seed).permutation(len(files))
-            n_val = int(round(cfg.val_fraction * len(files))) if len(files) > 1 else 0
-            va_files = [files[i] for i in sorted(perm[:n_val])]
-            tr_files = [files[i] for i in sorted(perm[n_val:])]
-        inputs: dict[str, list] = {"train": [[str(p), p.stat().st_size] for p in tr_files],
-                  "val": [[str(p), p.stat().st_size] for p in va_files]}
-        tr_items: list[tuple[Path, Any]] = [(p, None) for p in tr_files]
-        va_items: list[tuple[Path, Any]] = [(p, None) for p in va_files]
-    else:
-        tr_items = [(Path(f"memory/{i}"), s) for i, s in enumerate(samples[0])]
-        va_items = [(Path(f"memory/val{i}"), s) for i, s in enumerate(samples[1])]
-        inputs = {"train": [f"{s.seed}:{s.sample_index}" for s in samples[0]],
-                  "val": [f"{s.seed}:{s.sample_index}" for s in samples[1]]}
+    tr_items, va_items, inputs = _split(data, val, cfg, samples)
     if not tr_items:
         raise StoreError(f"no training samples in {str(data)!r}")
     # more epochs with the same settings resume the run
     run_cfg = {"train_cfg": {k: v for k, v in asdict(cfg).items() if k != "epochs"}}
     out_path, resumed = prepare_run_dir(out, run_cfg, RUN_KIND, inputs=inputs)
-
     skipped: list[dict] = []
-
-    def build(items):
-        graphs, types = [], set()
-        for p, s in items:
-            try:
-                d, ct = sample_to_graph(p, cfg, s)
-            except (EstimateInputError, ShapeError, NonFiniteError) as exc:
-                # e.g. the camera saw none of the cloth: no point-cloud graph to learn from
-                log.warning("sample %s skipped: %s", p, exc)
-                skipped.append({"sample": str(p), "reason": f"{type(exc).__name__}: {exc}"})
-                continue
-            graphs.append(d)
-            types.add(ct)
-        return graphs, types
-
-    tr, t_types = build(tr_items)
-    va, v_types = build(va_items)
+    tr, t_types = _graphs(tr_items, cfg, skipped)
+    va, v_types = _graphs(va_items, cfg, skipped)
     if not tr:
         raise StoreError(f"no usable training sample in {str(data)!r} ({len(skipped)} skipped; "
                          f"first: {skipped[0]['reason'] if skipped else '-'})")
@@ -281,100 +376,60 @@ def train(data: str | Path, out: str | Path, cfg: TrainCfg, val: str | Path | No
     data_seconds = time.perf_counter() - t_data
 
     n_groups = len(GROUPS[cloth_type])
-    counts = np.bincount(torch.cat([g.y_group for g in tr]).numpy(), minlength=n_groups).astype(float)
-    w = np.where(counts > 0, counts.sum() / np.maximum(counts, 1) / n_groups, 0.0)
-    w = np.minimum(w / w[w > 0].mean(), cfg.max_class_weight)
-    class_w = torch.tensor(w, dtype=torch.float32)
-
+    class_w = class_weights(tr, n_groups, cfg.max_class_weight)
     torch.manual_seed(cfg.seed)
     gcfg = GNNCfg(hidden=cfg.hidden, layers=cfg.layers, n_groups=n_groups,
                   n_features=N_FEATURES_BY_MODE[cfg.input_mode])
     net = build_network(gcfg)
     opt = torch.optim.Adam(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
-    history: list[dict] = []
-    best: dict[str, Any] = {"val": float("inf"), "epoch": 0, "state": None}
-    start = 0
     ck = out_path / "checkpoint.pt"
-    if resumed and ck.is_file():
-        c = torch.load(ck, map_location="cpu", weights_only=True)
-        net.load_state_dict(c["state_dict"])
-        opt.load_state_dict(c["optimizer"])
-        history = list(c["history"])
-        best = {"val": float(c["best_val"]), "epoch": int(c["best_epoch"]), "state": c["best_state"]}
-        start = int(c["epoch"])
-        torch.set_rng_state(c["torch_rng"])
-    resumed_from = start
-    graph_cfg = {"k_graph": cfg.k_graph, "max_nodes": cfg.max_nodes}
-
-    def evaluate_loss(graphs) -> float | None:
-        if not graphs:
-            return None
-        net.eval()
-        with torch.no_grad():
-            tot = sum(float(_loss(net, Batch.from_data_list([g]), class_w, cfg)) for g in graphs)
-        return tot / len(graphs)
-
-    def checkpoint(epoch: int) -> None:
-        with atomic_path(ck) as tmp:
-            torch.save({"epoch": epoch, "state_dict": net.state_dict(), "optimizer": opt.state_dict(),
-                        "history": history, "best_val": best["val"], "best_epoch": best["epoch"],
-                        "best_state": best["state"], "torch_rng": torch.get_rng_state()}, tmp)
+    prog = _load_checkpoint(ck, net, opt) if resumed and ck.is_file() else _Progress(history=[])
+    resumed_from = prog.epoch
 
     t_train = time.perf_counter()
-    epochs: Iterator[int] = iter(range(start, cfg.epochs))
+    assert cfg.epochs is not None  # set in TrainCfg.__post_init__
+    epochs: Iterator[int] = iter(range(prog.epoch, cfg.epochs))
     if progress is not None:
         epochs = progress(epochs)
     for epoch in epochs:
         t0 = time.perf_counter()
-        net.train()
-        order = np.random.default_rng([cfg.seed, epoch]).permutation(len(tr))
-        tot, nb = 0.0, 0
-        aug_rng = np.random.default_rng([cfg.seed, epoch, 1])
-        for i in range(0, len(order), cfg.batch_graphs):
-            graphs = [tr[j] for j in order[i:i + cfg.batch_graphs]]
-            if cfg.augment:
-                graphs = [augment_graph(g, aug_rng) for g in graphs]
-            batch = Batch.from_data_list(graphs)
-            opt.zero_grad()
-            loss = _loss(net, batch, class_w, cfg)
-            loss.backward()
-            opt.step()
-            tot += float(loss.detach())
-            nb += 1
-        tl = tot / max(nb, 1)
-        vl = evaluate_loss(va)
+        tl = _train_epoch(net, opt, tr, class_w, cfg, epoch)
+        vl = _mean_loss(net, va, class_w, cfg)
         crit = vl if vl is not None else tl
-        if crit < best["val"]:
-            best = {"val": crit, "epoch": epoch + 1,
-                    "state": {k: v.detach().clone() for k, v in net.state_dict().items()}}
-        history.append({"epoch": epoch + 1, "train_loss": tl, "val_loss": vl,
-                        "seconds": time.perf_counter() - t0})
+        if crit < prog.best_val:
+            prog.best_val, prog.best_epoch = crit, epoch + 1
+            prog.best_state = {k: v.detach().clone() for k, v in net.state_dict().items()}
+        prog.history.append({"epoch": epoch + 1, "train_loss": tl, "val_loss": vl,
+                             "seconds": time.perf_counter() - t0})
+        prog.epoch = epoch + 1
         if hasattr(epochs, "set_postfix"):
             epochs.set_postfix(train=f"{tl:.4f}", val="-" if vl is None else f"{vl:.4f}")
         if (epoch + 1) % cfg.checkpoint_every == 0 or epoch + 1 == cfg.epochs:
-            checkpoint(epoch + 1)
+            _save_checkpoint(ck, net, opt, prog)
     train_seconds = time.perf_counter() - t_train
-    if best["state"] is not None:
-        net.load_state_dict(best["state"])
+    if prog.best_state is not None:
+        net.load_state_dict(prog.best_state)
     model = save_model(out_path / "model.pt", net, gcfg, cloth_type=cloth_type,
-                       input_mode=cfg.input_mode, graph_cfg=graph_cfg, train_cfg=asdict(cfg),
-                       history=history)
-    atomic_write_json(out_path / "history.json", history)
+                       input_mode=cfg.input_mode,
+                       graph_cfg={"k_graph": cfg.k_graph, "max_nodes": cfg.max_nodes},
+                       train_cfg=asdict(cfg), history=prog.history)
+    atomic_write_json(out_path / "history.json", prog.history)
     atomic_write_json(out_path / "train.json", {
         "config": asdict(cfg), "cloth_type": cloth_type, "data": str(data),
         "val": None if val is None else str(val), "split": inputs,
-        "n_train": len(tr), "n_val": len(va), "skipped": skipped, "best_epoch": best["epoch"],
+        "n_train": len(tr), "n_val": len(va), "skipped": skipped, "best_epoch": prog.best_epoch,
+        "best_val_loss": prog.best_val if va else None,
         "data_seconds": data_seconds, "train_seconds_this_call": train_seconds,
         "resumed_from_epoch": resumed_from,
     })
     try:
-        plot_history(history, out_path / "loss.png")
+        plot_history(prog.history, out_path / "loss.png")
     except ImportError as exc:
         log.warning("no loss plot: %s", exc)
-    return TrainResult(out=out_path, model=model, history=history, best_epoch=best["epoch"],
-                       resumed_from=resumed_from, data_seconds=data_seconds,
-                       train_seconds=train_seconds)
+    return TrainResult(out=out_path, model=model, history=prog.history,
+                       best_epoch=prog.best_epoch, resumed_from=resumed_from,
+                       data_seconds=data_seconds, train_seconds=train_seconds)
 
 
-__all__ = ["RUN_KIND", "TrainCfg", "TrainResult", "augment_graph", "plot_history", "sample_to_graph",
-           "train"]
+__all__ = ["DEFAULT_EPOCHS", "RUN_KIND", "TrainCfg", "TrainResult", "augment_graph", "class_weights",
+           "plot_history", "sample_to_graph", "train"]

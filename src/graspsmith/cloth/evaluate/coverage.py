@@ -172,8 +172,32 @@ def stretch_plane_normal(left: np.ndarray, right: np.ndarray) -> np.ndarray:
     return np.array([-d[1], d[0], 0.0])
 
 
+
+def least_spread_horizontal(points: np.ndarray) -> np.ndarray:
+    """The horizontal unit direction in which points spread least.
+
+    Args:
+        points: (N, 3) float world frame [m].
+    Returns:
+        (3,) float, z = 0: the normal of the best-fitting vertical plane (sign: +x or +y
+        half first); world x when fewer than 3 points or no horizontal spread.
+    """
+    p = np.asarray(points, np.float64)
+    if len(p) < 3:
+        return np.array([1.0, 0.0, 0.0])
+    xy = p[:, :2] - p[:, :2].mean(axis=0)
+    w, vec = np.linalg.eigh(xy.T @ xy)  # ascending
+    if w[1] < 1e-12:
+        return np.array([1.0, 0.0, 0.0])
+    n = vec[:, 0]
+    if n[0] < -1e-12 or (abs(n[0]) <= 1e-12 and n[1] < 0):
+        n = -n
+    return np.array([n[0], n[1], 0.0])
+
+
 __all__ = [
     "DEFAULT_RESOLUTION",
+    "least_spread_horizontal",
     "plane_basis",
     "projected_area",
     "rasterize_triangles",

@@ -10,7 +10,7 @@ from graspsmith.errors import ConfigError
 
 
 @dataclass(frozen=True)
-class EvalCfg:
+class ClothEvalCfg:
     """Settings of a cloth evaluation.
 
     Attributes:
@@ -42,17 +42,17 @@ class EvalCfg:
 
     def __post_init__(self) -> None:
         for name in ("lift_height", "stretch_width", "settle_time", "coverage_resolution"):
-            check.positive(f"EvalCfg.{name}", getattr(self, name))
-        check.one_of("EvalCfg.engine", self.engine, ("blender", "mujoco"))
-        check.in_range("EvalCfg.max_tension_strain", self.max_tension_strain, 0, 1, hi_open=True)
+            check.positive(f"ClothEvalCfg.{name}", getattr(self, name))
+        check.one_of("ClothEvalCfg.engine", self.engine, ("blender", "mujoco"))
+        check.in_range("ClothEvalCfg.max_tension_strain", self.max_tension_strain, 0, 1, hi_open=True)
         if self.lift_height <= self.table_z:
-            raise ConfigError(f"EvalCfg.lift_height {self.lift_height} must be above table_z {self.table_z}")
+            raise ConfigError(f"ClothEvalCfg.lift_height {self.lift_height} must be above table_z {self.table_z}")
         if int(self.seed) != self.seed or self.seed < 0:
-            raise ConfigError(f"EvalCfg.seed must be a non-negative int, got {self.seed!r}")
+            raise ConfigError(f"ClothEvalCfg.seed must be a non-negative int, got {self.seed!r}")
         if self.max_trials is not None and not (int(self.max_trials) == self.max_trials and self.max_trials >= 1):
-            raise ConfigError(f"EvalCfg.max_trials must be a positive int or None, got {self.max_trials!r}")
+            raise ConfigError(f"ClothEvalCfg.max_trials must be a positive int or None, got {self.max_trials!r}")
         if not (int(self.render) == self.render and self.render >= 0):
-            raise ConfigError(f"EvalCfg.render must be an int >= 0, got {self.render!r}")
+            raise ConfigError(f"ClothEvalCfg.render must be an int >= 0, got {self.render!r}")
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -60,4 +60,4 @@ class EvalCfg:
         return d
 
 
-__all__ = ["EvalCfg"]
+__all__ = ["ClothEvalCfg"]

@@ -37,6 +37,14 @@ REASON_TABLE = "finger penetrates table"
 REASON_COLLISION = "finger collides with cloth on approach"
 REASON_EMPTY = "no cloth between jaws"
 
+#: A grasp "holds one layer" when its jaws hold no vertex farther than this [m] from the target
+#: in the rest shape (:func:`holds_one_layer`); farther ones belong to another layer of the
+#: cloth (a corner lying under a fold). Such a grasp holds, but the pull stops when that second
+#: layer goes taut: on 101 held-out towels 19 of the 101 stretches of the screened,
+#: adjacent-paired mesh model were stopped so. Vertices of the target's own layer between the
+#: 85 mm jaws lie within about 90 mm.
+SECOND_LAYER_DISTANCE = 0.1
+
 
 @dataclass(frozen=True)
 class Box:
@@ -182,15 +190,27 @@ def check_grasp(state: ClothState, pose: GraspPose, gripper: ParallelJawGripper,
     return GraspCheck(True, captured, REASON_OK, empty, note)
 
 
+def holds_one_layer(state: ClothState, captured: np.ndarray, vertex: int,
+                    max_distance: float = SECOND_LAYER_DISTANCE) -> bool:
+    """Whether the ``captured`` vertices (K,) int all lie within ``max_distance`` [m] of the
+    target ``vertex`` in the rest shape (:data:`SECOND_LAYER_DISTANCE`): the jaws hold one
+    layer of the cloth."""
+    rest = np.asarray(state.asset.rest_vertices, np.float64)
+    spread = np.linalg.norm(rest[np.asarray(captured, np.int64)] - rest[vertex], axis=1)
+    return bool(spread.max(initial=0.0) <= max_distance)
+
+
 __all__ = [
     "REASON_COLLISION",
     "REASON_EMPTY",
     "REASON_OK",
     "REASON_TABLE",
+    "SECOND_LAYER_DISTANCE",
     "Box",
     "GraspCheck",
     "GripperVolumes",
     "check_grasp",
     "gripper_volumes",
+    "holds_one_layer",
     "triangles_intersect_box",
 ]

@@ -12,18 +12,17 @@ the simulator held that one vertex still at ``(0, 0, height)``). A trial in this
    capture there: the cloth vertices inside its closing volume
    (:func:`~graspsmith.cloth.evaluate.grasp.gripper_volumes`), always including the held
    vertex. It is not collision-checked: the cloth was simulated hanging from it.
-2. **The method proposes arm 1's grasp** (:func:`propose_second`): ``pca`` by
-   :func:`~graspsmith.cloth.estimate.pca.estimate_hanging_grasp` on the sample's point cloud
-   (the competition code's rule), ``random`` a random point of the point cloud at least
-   ``min_separation`` from the held vertex, approached along the camera ray with the jaws
-   horizontal, ``oracle`` a key-cluster vertex (:func:`oracle_second`). A method with its
-   own ``propose_second(state, held, rng, gripper, table_z)`` is asked directly.
-3. The grasp checker judges it, with the table at ``EvalCfg.table_z`` (the simulator's table;
+2. **The method proposes arm 1's grasp**: its ``propose_second(obs, held)``
+   (:mod:`graspsmith.cloth.methods`: ``pca`` by
+   :func:`~graspsmith.cloth.estimate.pca.estimate_hanging_grasp` on the sample's point cloud,
+   the competition code's rule; ``random`` a random point of the point cloud; ``oracle`` a
+   key-cluster vertex). A method without one is refused (one line).
+3. The grasp checker judges it, with the table at ``ClothEvalCfg.table_z`` (the simulator's table;
    a hanging cloth is far above it, so only grasps at the very bottom can touch it). Vertices
    both grippers would capture stay with arm 0; if none is left for arm 1 its grasp fails
    (``"both grasps capture the same cloth"``).
 4. If it holds, the engine's lift-and-stretch runs from the hanging state, as on the table:
-   both grippers rise to one height, ``max(EvalCfg.lift_height, the held vertex's height)``,
+   both grippers rise to one height, ``max(ClothEvalCfg.lift_height, the held vertex's height)``,
    then pull apart along their horizontal line up to ``stretch_width`` or the tension limit
    (until a held pair is at its rest distance x ``1 + max_tension_strain``), and hold for
    ``settle_time``. Coverage is the unfolded-area ratio on the vertical plane through the
@@ -40,14 +39,13 @@ always a success). The metrics count only arm 1 as an attempted grasp
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from graspsmith.cloth.evaluate.grasp import GraspCheck, check_grasp, gripper_volumes
+from graspsmith.cloth.evaluate.coverage import least_spread_horizontal
+from graspsmith.cloth.evaluate.grasp import gripper_volumes
 from graspsmith.cloth.evaluate.gripper import GraspPose, ParallelJawGripper
-from graspsmith.cloth.evaluate.methods import STRETCH_PAIRS, OracleMethod, RandomMethod
+from graspsmith.cloth.methods.base import HeldGrip, Observation, SecondGrasp, has_second_grasp
 from graspsmith.cloth.types import ClothState
 from graspsmith.errors import ConfigError
 
@@ -59,50 +57,6 @@ HELD_LABEL = "held"
 REASON_SAME_CLOTH = "both grasps capture the same cloth"
 
 _UP = np.array([0.0, 0.0, 1.0])
-
-
-@dataclass(frozen=True)
-class HeldGrip:
-    """Arm 0 of a hanging trial (module docstring, step 1).
-
-    Attributes:
-        vertex: the held vertex.
-        pose: the gripper pose holding it, world frame.
-        captured: (K,) int vertices it pins (sorted; includes ``vertex``).
-    """
-
-    vertex: int
-    pose: GraspPose
-    captured: np.ndarray
-
-    def check(self) -> GraspCheck:
-        """The held grip as a (successful) grasp check, for the record and the pictures."""
-        return GraspCheck(True, self.captured, "", np.zeros(0, np.int64),
-                          note="held by the first gripper (the hanging sample's held vertex)")
-
-
-@dataclass(frozen=True)
-class SecondGrasp:
-    """A method's grasp for arm 1 on a hanging cloth.
-
-    Attributes:
-        pose: the gripper pose, world frame.
-        target_vertex: the cloth vertex it aims at (-1 if none).
-        label: what it aims at (e.g. ``"sharp-point"``, ``"cloud-point"``, a cluster name).
-    """
-
-    pose: GraspPose
-    target_vertex: int
-    label: str
-
-
-@runtime_checkable
-class SecondGraspMethod(Protocol):
-    """A method with its own second grasp for a hanging cloth."""
-
-    def propose_second(self, state: ClothState, held: HeldGrip, rng: np.random.Generator,
-                       gripper: ParallelJawGripper, table_z: float = 0.0) -> SecondGrasp:
-        ...
 
 
 def is_hanging(state: ClothState, state_kind: str = "") -> bool:
@@ -125,28 +79,6 @@ def held_vertex(state: ClothState) -> int:
         raise ConfigError(f"hanging sample's held_vertex must be a vertex index in [0, {n}), "
                           f"got {vid!r}")
     return int(vid)
-
-
-def least_spread_horizontal(points: np.ndarray) -> np.ndarray:
-    """The horizontal unit direction in which points spread least.
-
-    Args:
-        points: (N, 3) float world frame [m].
-    Returns:
-        (3,) float, z = 0: the normal of the best-fitting vertical plane (sign: +x or +y
-        half first); world x when fewer than 3 points or no horizontal spread.
-    """
-    p = np.asarray(points, np.float64)
-    if len(p) < 3:
-        return np.array([1.0, 0.0, 0.0])
-    xy = p[:, :2] - p[:, :2].mean(axis=0)
-    w, vec = np.linalg.eigh(xy.T @ xy)  # ascending
-    if w[1] < 1e-12:
-        return np.array([1.0, 0.0, 0.0])
-    n = vec[:, 0]
-    if n[0] < -1e-12 or (abs(n[0]) <= 1e-12 and n[1] < 0):
-        n = -n
-    return np.array([n[0], n[1], 0.0])
 
 
 def hanging_plane_normal(vertices: np.ndarray) -> np.ndarray:
@@ -177,142 +109,16 @@ def held_grip(state: ClothState, gripper: ParallelJawGripper, depth: float = 0.0
     return HeldGrip(vertex=vid, pose=pose, captured=np.union1d(inside, [vid]).astype(np.int64))
 
 
-def _camera_ray_pose(q: np.ndarray, camera_position: np.ndarray, depth: float) -> GraspPose:
-    """Approach along the camera ray to ``q``, jaws closing horizontally."""
-    z = q - camera_position
-    z = z / np.linalg.norm(z)
-    x = np.cross(_UP, z)
-    if np.linalg.norm(x) < 1e-6:  # looking straight down
-        x = np.array([1.0, 0.0, 0.0])
-    return GraspPose.from_axes(q + depth * z, z, x)
-
-
-def random_second(method: RandomMethod, state: ClothState, held: HeldGrip,
-                  rng: np.random.Generator, point_cloud: Any) -> SecondGrasp:
-    """``random``: a point of the cloud at least ``method.min_separation`` from the held vertex
-    (any point if none is), approached along the camera ray, jaws horizontal."""
-    pts = np.asarray(point_cloud.points, np.float64)
-    if len(pts) == 0:
-        raise ConfigError("random needs a non-empty point cloud of the hanging cloth")
-    far = np.linalg.norm(pts - state.vertices[held.vertex], axis=1) >= method.min_separation
-    cand = np.flatnonzero(far) if far.any() else np.arange(len(pts))
-    i = int(rng.choice(cand))
-    pose = _camera_ray_pose(pts[i], np.asarray(point_cloud.camera.position, np.float64),
-                            method.grasp_depth)
-    return SecondGrasp(pose=pose, target_vertex=int(np.asarray(point_cloud.vertex_index)[i]),
-                       label="cloud-point")
-
-
-def pca_second(method: Any, point_cloud: Any) -> SecondGrasp:
-    """``pca``: :func:`~graspsmith.cloth.estimate.pca.estimate_hanging_grasp` with the
-    method's settings (threshold, k, density radius, grasp depth) on the point cloud."""
-    from graspsmith.cloth.estimate.pca import estimate_hanging_grasp
-
-    r = estimate_hanging_grasp(point_cloud.points, point_cloud.camera.position, method.cfg())
-    vid = int(np.asarray(point_cloud.vertex_index)[r.point_index])
-    return SecondGrasp(pose=r.pose, target_vertex=vid,
-                       label="sharp-point" if r.from_sharp else "sharpest-point")
-
-
-def _oracle_clusters(state: ClothState, held: HeldGrip) -> list[str]:
-    """Key clusters in the oracle's order: the stretch partners of the held vertex's cluster
-    (:data:`~.methods.STRETCH_PAIRS`), then the others, farthest from the held vertex (rest
-    shape) first; clusters arm 0 already pins are left out."""
-    asset = state.asset
-    rest = asset.rest_vertices
-    mine = [n for n, ids in asset.clusters.items() if held.vertex in set(np.asarray(ids).tolist())]
-    partners = {b if a in mine else a for a, b in STRETCH_PAIRS.get(asset.cloth_type, ())
-                if a in mine or b in mine}
-    free = [n for n, ids in asset.clusters.items()
-            if n not in mine and not len(np.intersect1d(ids, held.captured))]
-    dist = {n: float(np.linalg.norm(rest[asset.clusters[n]].mean(axis=0) - rest[held.vertex]))
-            for n in free}
-    return sorted(free, key=lambda n: (n not in partners, -dist[n], n))
-
-
-def oracle_second(method: OracleMethod, state: ClothState, held: HeldGrip,
-                  gripper: ParallelJawGripper, table_z: float,
-                  camera_position: np.ndarray | None) -> SecondGrasp:
-    """``oracle``: the ground-truth key clusters (:func:`_oracle_clusters` order), per cluster
-    its key vertex first (farthest from the cloth centre), up to
-    ``method.max_candidates_per_cluster`` vertices; per vertex three approaches: into the
-    cloth along the hanging sheet (the jaws closing across it), its horizontal part, and
-    along the camera ray (jaws horizontal). The first that the grasp checker accepts wins;
-    if none does, the first candidate (which then fails in the trial)."""
-    asset = state.asset
-    v = np.asarray(state.vertices, np.float64)
-    faces = np.asarray(asset.faces)
-    centre = asset.rest_vertices.mean(axis=0)
-    first: SecondGrasp | None = None
-    for name in _oracle_clusters(state, held):
-        ids = np.asarray(asset.clusters[name], np.int64)
-        order = np.argsort(-np.linalg.norm(asset.rest_vertices[ids] - centre, axis=1), kind="stable")
-        for vid in ids[order[: method.max_candidates_per_cluster]].tolist():
-            poses = []
-            near = np.linalg.norm(v - v[vid], axis=1) <= 0.1
-            n = least_spread_horizontal(v[near])
-            nb = np.unique(faces[np.any(faces == vid, axis=1)])
-            for group in (ids, nb):
-                g = group[group != vid]
-                d = v[g].mean(axis=0) - v[vid] if len(g) else np.zeros(3)
-                d -= (d @ n) * n  # within the sheet
-                if np.linalg.norm(d) > 1e-4:
-                    break
-            dh = d.copy()
-            dh[2] = 0.0
-            for a in (d, dh):
-                if np.linalg.norm(a) > 1e-4:
-                    a = a / np.linalg.norm(a)
-                    poses.append(GraspPose.from_axes(v[vid] + method.grasp_depth * a, a, n))
-            if camera_position is not None and np.linalg.norm(v[vid] - camera_position) > 1e-6:
-                poses.append(_camera_ray_pose(v[vid], camera_position, method.grasp_depth))
-            for pose in poses:
-                cand = SecondGrasp(pose=pose, target_vertex=int(vid), label=name)
-                if first is None:
-                    first = cand
-                if not method.screen or check_grasp(state, pose, gripper, table_z).success:
-                    return cand
-    if first is None:
-        raise ConfigError(f"oracle: no key cluster of {asset.cloth_type} is free for the second grasp")
-    return first
-
-
-def propose_second(method: Any, state: ClothState, held: HeldGrip, rng: np.random.Generator,
-                   gripper: ParallelJawGripper, table_z: float = 0.0, point_cloud: Any = None,
-                   camera: Any = None) -> SecondGrasp:
+def propose_second(method, obs: Observation, held: HeldGrip) -> SecondGrasp:
     """Arm 1's grasp on a hanging cloth by ``method`` (module docstring, step 2).
 
-    Args:
-        method: ``pca``, ``random``, ``oracle``, or any :class:`SecondGraspMethod`.
-        state: the hanging state.
-        held: arm 0 (:func:`held_grip`).
-        rng: the trial's randomness.
-        gripper: arm 1's gripper.
-        table_z: table top [m].
-        point_cloud, camera: the sample's recording (a cloud is rendered from ``camera`` when
-            none was recorded).
     Raises:
-        ConfigError: the method has no hanging-setting proposal, or lacks its input.
+        ConfigError: the method has no ``propose_second``.
     """
-    if isinstance(method, SecondGraspMethod):
-        return method.propose_second(state, held, rng, gripper, table_z)
-    from graspsmith.cloth.estimate.methods import PCAMethod, sample_point_cloud
-
-    pc = getattr(method, "point_cloud", None)
-    pc = point_cloud if pc is None else pc
-    cam = getattr(method, "camera", None)
-    cam = camera if cam is None else cam
-    if isinstance(method, PCAMethod):
-        return pca_second(method, sample_point_cloud(state, pc, cam, rng))
-    if isinstance(method, RandomMethod):
-        return random_second(method, state, held, rng, sample_point_cloud(state, pc, cam, rng))
-    if isinstance(method, OracleMethod):
-        if cam is None and pc is not None:
-            cam = pc.camera
-        pos = None if cam is None else np.asarray(cam.position, np.float64)
-        return oracle_second(method, state, held, gripper, table_z, pos)
-    raise ConfigError(f"method {getattr(method, 'name', method)!r} has no second grasp for a "
-                      "hanging cloth (the hanging setting supports pca, random and oracle)")
+    if not has_second_grasp(method):
+        raise ConfigError(f"method {getattr(method, 'name', method)!r} has no second grasp for "
+                          "a hanging cloth (it has no propose_second)")
+    return method.propose_second(obs, held)
 
 
 def hanging_lift_height(lift_height: float, grip_positions: np.ndarray) -> float:
@@ -329,15 +135,11 @@ __all__ = [
     "SETTING_TABLE",
     "HeldGrip",
     "SecondGrasp",
-    "SecondGraspMethod",
     "hanging_lift_height",
     "hanging_plane_normal",
     "held_grip",
     "held_vertex",
     "is_hanging",
     "least_spread_horizontal",
-    "oracle_second",
-    "pca_second",
     "propose_second",
-    "random_second",
 ]

@@ -1,6 +1,14 @@
 """Aggregate metrics of a cloth evaluation (what ``metrics.json`` holds).
 
-Definitions (over the trials with ``status == "ok"``; the others are only counted):
+Definitions (over the **counted trials**: those with ``status == "ok"`` and those whose
+lift-and-stretch failed in the simulator, :func:`sim_failed`; the others are only counted):
+
+* a trial whose stretch failed in the simulator (Blender's cloth exploded, or diverged)
+  counts as a failed trial: its grasps as the checker judged them, its coverage that of
+  the cloth as it lay (``coverage_before``), not stretched. ``n_sim_failed`` counts them,
+  ``trial_failure_reasons`` by reason (``"sim_exploded"``, ``"sim_failed"``), and
+  ``without_sim_failed`` repeats the main numbers with them left out (the reading before
+  they were counted);
 
 * ``grasp_success_rate``: successful grasps / attempted grasps (two per trial on the table;
   one in the hanging setting, where arm 0 holds the cloth from the start and only arm 1's
@@ -22,6 +30,7 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 
@@ -42,8 +51,35 @@ def _attempted(r, values: Sequence) -> list:
     return list(values[1:]) if getattr(r, "setting", "table") == "hanging" else list(values)
 
 
+#: ``trial_failure_reasons`` of a stretch that exploded / otherwise failed in the simulator.
+REASON_SIM_EXPLODED = "sim_exploded"
+REASON_SIM_FAILED = "sim_failed"
+
+
+def sim_failed(r) -> bool:
+    """Whether a record is a trial whose lift-and-stretch ran and failed in the simulator
+    (``status == "sim_error"`` with both grasps judged, so ``coverage_before`` is known)."""
+    return r.status == "sim_error" and bool(r.grasp_success) and r.coverage_before is not None
+
+
+def sim_failure_reason(r) -> str:
+    """:data:`REASON_SIM_EXPLODED` when the engine said the cloth exploded, else
+    :data:`REASON_SIM_FAILED`."""
+    return REASON_SIM_EXPLODED if str(r.reason).startswith("exploded") else REASON_SIM_FAILED
+
+
+def _counted(records: Sequence) -> list:
+    """The counted trials: ``ok`` ones as they are, sim-failed ones as failed trials (module
+    docstring)."""
+    return [r if r.status == "ok" else replace(r, status="ok", coverage=r.coverage_before,
+                                                 stretched=False)
+            for r in records if r.status == "ok" or sim_failed(r)]
+
+
 def _block(records: Sequence) -> dict:
-    ok = [r for r in records if r.status == "ok"]
+    ok = _counted(records)
+    failed = [r for r in records if sim_failed(r)]
+    plain = [r for r in records if r.status == "ok"]
     arms = [s for r in ok for s in _attempted(r, r.grasp_success)]
     both = [all(r.grasp_success) for r in ok if r.grasp_success]
     tgt = [t for r in ok for t in _attempted(r, r.target_captured)]
@@ -54,6 +90,8 @@ def _block(records: Sequence) -> dict:
         "n_records": len(records),
         "n_sample_errors": sum(r.status == "sample_error" for r in records),
         "n_sim_errors": sum(r.status == "sim_error" for r in records),
+        "n_sim_failed": len(failed),
+        "trial_failure_reasons": dict(sorted(Counter(sim_failure_reason(r) for r in failed).items())),
         "n_errors": sum(r.status == "error" for r in records),
         "grasp_success_rate": float(np.mean(arms)) if arms else None,
         "both_grasps_success_rate": float(np.mean(both)) if both else None,
@@ -65,6 +103,13 @@ def _block(records: Sequence) -> dict:
     }
     out.update(_stats([r.coverage for r in ok], "coverage"))
     out["coverage_before_mean"] = _stats([r.coverage_before for r in ok], "c")["c_mean"]
+    arms_plain = [s for r in plain for s in _attempted(r, r.grasp_success)]
+    out["without_sim_failed"] = {
+        "n_trials": len(plain),
+        "grasp_success_rate": float(np.mean(arms_plain)) if arms_plain else None,
+        **{k: v for k, v in _stats([r.coverage for r in plain], "coverage").items()
+           if k in ("coverage_mean", "coverage_median")},
+    }
     return out
 
 
@@ -84,4 +129,5 @@ def compute_metrics(records: Sequence) -> dict:
     return out
 
 
-__all__ = ["compute_metrics"]
+__all__ = ["REASON_SIM_EXPLODED", "REASON_SIM_FAILED", "compute_metrics", "sim_failed",
+           "sim_failure_reason"]

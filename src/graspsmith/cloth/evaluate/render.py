@@ -98,7 +98,7 @@ def render_trial(path: str | Path, outcome, cfg) -> Path:
     Args:
         path: target PNG path (written atomically).
         outcome: a :class:`~.records.TrialOutcome` with state and proposal.
-        cfg: the :class:`~.eval_cfg.EvalCfg` (gripper geometry).
+        cfg: the :class:`~.eval_cfg.ClothEvalCfg` (gripper geometry).
     """
     plt, _ = _mpl()
     st, prop, rec = outcome.state, outcome.proposal, outcome.record

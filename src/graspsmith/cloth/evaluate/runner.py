@@ -2,9 +2,10 @@
 
 One **trial** per stored sample (a crumpled cloth state):
 
-1. the method proposes two grasp poses (:class:`~.methods.GraspProposal`); a method with a
-   ``camera`` field left at None (``random``) gets the sample's depth camera, so that
-   "visible" means visible to the camera that recorded the sample;
+1. the method proposes two grasp poses (:class:`~graspsmith.cloth.methods.GraspProposal`)
+   from an :class:`~graspsmith.cloth.methods.Observation`: the state, the trial's
+   randomness, the gripper, and the sample's recorded point cloud and depth camera (so that
+   "visible" for ``random`` means visible to the camera that recorded the sample);
 2. each is checked (:func:`~.grasp.check_grasp`), giving per-arm success and the captured
    vertices;
 3. if **both** grasps succeed, the captured vertices are pinned to two grippers and the
@@ -25,7 +26,8 @@ stretch starts from the hanging cloth (:mod:`~graspsmith.cloth.evaluate.hanging`
 Failures never stop a batch: a sample that cannot be read is recorded with
 ``status = "sample_error"``, a simulation that diverges (``StretchResult.ok = False``) or raises
 with ``status = "sim_error"``, any other exception of a trial with ``status = "error"``; each
-record has its ``reason``. Only ``status = "ok"`` trials enter the metrics.
+record has its ``reason``. The metrics count the ``ok`` trials and, as failed trials (the cloth
+as it lay), those whose stretch failed in the simulator (:mod:`.metrics`).
 
 Resumable: with an output directory every finished trial is written atomically to
 ``trials/<sample_id>.json``; a rerun with the same configuration skips them (no duplicates),
@@ -38,18 +40,16 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import asdict, is_dataclass
 from pathlib import Path
-from typing import Any, cast
 
 from graspsmith import __version__
-from graspsmith.cloth.evaluate.eval_cfg import EvalCfg
+from graspsmith.cloth.evaluate.eval_cfg import ClothEvalCfg
 from graspsmith.cloth.evaluate.lazy_engine import LazyEngine
-from graspsmith.cloth.evaluate.methods import GraspMethod
 from graspsmith.cloth.evaluate.metrics import compute_metrics
 from graspsmith.cloth.evaluate.records import EvalReport, EvalSample, TrialRecord
 from graspsmith.cloth.evaluate.trial import run_trial
 from graspsmith.cloth.evaluate.trial_io import load_record, safe_id, write_outputs
+from graspsmith.cloth.methods.base import GraspMethod, method_settings
 from graspsmith.cloth.simulate.shared import STRETCH_STOP
 from graspsmith.data.atomic import atomic_write_json, prepare_run_dir
 from graspsmith.errors import GraspsmithError
@@ -58,13 +58,14 @@ log = logging.getLogger(__name__)
 RUN_KIND = "cloth.evaluate"
 
 
-def evaluate(method: GraspMethod, samples: Iterable[EvalSample], cfg: EvalCfg,
+def evaluate(method: GraspMethod, samples: Iterable[EvalSample], cfg: ClothEvalCfg,
              out: str | Path | None = None, engine=None,
              progress: Callable[[Iterator], Iterator] | None = None) -> EvalReport:
     """Evaluate a grasp method on stored samples (module docstring).
 
     Args:
-        method: ``random``, ``oracle`` or any :class:`~.methods.GraspMethod`.
+        method: any :class:`~graspsmith.cloth.methods.GraspMethod` (e.g. from
+            :func:`~graspsmith.cloth.methods.make_method`).
         samples: the samples, in a stable order; at most ``cfg.max_trials`` are used.
         cfg: settings.
         out: report directory (resumable); None keeps everything in memory.
@@ -75,7 +76,7 @@ def evaluate(method: GraspMethod, samples: Iterable[EvalSample], cfg: EvalCfg,
     Raises:
         ResumeConflictError: ``out`` holds a run with a different configuration or method.
     """
-    run_cfg = {"method": method.name, "method_config": _method_config(method), **cfg.to_dict(),
+    run_cfg = {"method": method.name, "method_config": method_settings(method), **cfg.to_dict(),
                "stretch_stop": STRETCH_STOP}
     run_cfg.pop("render", None)  # pictures and the trial count do not change results
     run_cfg.pop("max_trials", None)
@@ -132,15 +133,6 @@ def evaluate(method: GraspMethod, samples: Iterable[EvalSample], cfg: EvalCfg,
         metrics.update({"method": method.name, "config": cfg.to_dict(), "version": __version__,
                         "engine": engine_version})
     return EvalReport(records=records, metrics=metrics, out=out_path, n_new=n_new)
-
-
-def _method_config(method: GraspMethod) -> dict:
-    if not is_dataclass(method):
-        return {"name": method.name}
-    d = asdict(cast(Any, method))
-    d.pop("camera", None)
-    return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()
-            if isinstance(v, (int, float, str, bool, tuple, type(None)))}
 
 
 __all__ = ["RUN_KIND", "evaluate"]

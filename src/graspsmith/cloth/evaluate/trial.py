@@ -8,12 +8,12 @@ import logging
 import time
 import zlib
 from dataclasses import dataclass, replace
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 
 from graspsmith.cloth.evaluate.coverage import stretch_plane_normal, unfolded_area_ratio
-from graspsmith.cloth.evaluate.eval_cfg import EvalCfg
+from graspsmith.cloth.evaluate.eval_cfg import ClothEvalCfg
 from graspsmith.cloth.evaluate.grasp import GraspCheck, check_grasp
 from graspsmith.cloth.evaluate.hanging import (
     HELD_LABEL,
@@ -27,9 +27,8 @@ from graspsmith.cloth.evaluate.hanging import (
     propose_second,
 )
 from graspsmith.cloth.evaluate.lazy_engine import LazyEngine
-from graspsmith.cloth.evaluate.methods import GraspMethod, GraspProposal
 from graspsmith.cloth.evaluate.records import EvalSample, TrialOutcome, TrialRecord
-from graspsmith.cloth.types import ClothState
+from graspsmith.cloth.methods.base import GraspMethod, GraspProposal, Observation
 from graspsmith.errors import DependencyMissingError, GraspsmithError, SimulationError
 
 log = logging.getLogger(__name__)
@@ -40,7 +39,7 @@ def trial_seed(seed: int, sample_id: str) -> int:
     return (int(seed) * 1_000_003 + zlib.crc32(str(sample_id).encode())) % (2**32)
 
 
-def run_trial(method: GraspMethod, sample: EvalSample, cfg: EvalCfg, engine=None) -> TrialOutcome:
+def run_trial(method: GraspMethod, sample: EvalSample, cfg: ClothEvalCfg, engine=None) -> TrialOutcome:
     """One trial (module docstring). Never raises for a bad sample or a failed simulation.
 
     Args:
@@ -66,27 +65,21 @@ class _Grasps:
     lift_height: float
 
 
-def _table_grasps(method: GraspMethod, sample: EvalSample, st: ClothState,
-                  rng: np.random.Generator, cfg: EvalCfg) -> _Grasps:
+def _table_grasps(method: GraspMethod, obs: Observation, cfg: ClothEvalCfg) -> _Grasps:
     """Steps 1-2 of the table protocol (:mod:`.runner`): two proposed grasps, both checked."""
-    if sample.camera is not None and hasattr(method, "camera") and method.camera is None:
-        method = replace(cast(Any, method), camera=sample.camera)
-    if (sample.point_cloud is not None and hasattr(method, "point_cloud")
-            and method.point_cloud is None):
-        method = replace(cast(Any, method), point_cloud=sample.point_cloud)
-    prop = method.propose(st, rng, cfg.gripper, cfg.table_z)
+    st = obs.state
+    prop = method.propose(obs)
     c0, c1 = (check_grasp(st, p, cfg.gripper, cfg.table_z) for p in prop.poses)
     normal = np.array([0.0, 0.0, 1.0])
     return _Grasps(prop, (c0, c1), [c0.captured, c1.captured], normal, cfg.lift_height)
 
 
-def _hanging_grasps(method: GraspMethod, sample: EvalSample, st: ClothState,
-                    rng: np.random.Generator, cfg: EvalCfg) -> _Grasps:
+def _hanging_grasps(method: GraspMethod, obs: Observation, cfg: ClothEvalCfg) -> _Grasps:
     """The hanging setting (:mod:`.hanging`): arm 0 holds the held vertex, the method
     proposes arm 1's grasp, the checker judges it."""
+    st = obs.state
     held = held_grip(st, cfg.gripper)
-    second = propose_second(method, st, held, rng, cfg.gripper, cfg.table_z,
-                            point_cloud=sample.point_cloud, camera=sample.camera)
+    second = propose_second(method, obs, held)
     prop = GraspProposal(poses=(held.pose, second.pose),
                          target_vertices=np.array([held.vertex, second.target_vertex]),
                          labels=(HELD_LABEL, second.label))
@@ -96,7 +89,7 @@ def _hanging_grasps(method: GraspMethod, sample: EvalSample, st: ClothState,
                    hanging_plane_normal(st.vertices), hanging_lift_height(cfg.lift_height, grip))
 
 
-def _run_trial(method: GraspMethod, sample: EvalSample, cfg: EvalCfg, engine=None) -> TrialOutcome:
+def _run_trial(method: GraspMethod, sample: EvalSample, cfg: ClothEvalCfg, engine=None) -> TrialOutcome:
     t0 = time.perf_counter()
     base: dict[str, Any] = {"sample_id": sample.sample_id, "method": method.name}
     if sample.state is None:
@@ -108,8 +101,10 @@ def _run_trial(method: GraspMethod, sample: EvalSample, cfg: EvalCfg, engine=Non
     hanging = is_hanging(st, sample.state_kind)
     base["setting"] = SETTING_HANGING if hanging else SETTING_TABLE
     try:
-        rng = np.random.default_rng(trial_seed(cfg.seed, sample.sample_id))
-        g = (_hanging_grasps if hanging else _table_grasps)(method, sample, st, rng, cfg)
+        obs = Observation(state=st, rng=np.random.default_rng(trial_seed(cfg.seed, sample.sample_id)),
+                          gripper=cfg.gripper, table_z=cfg.table_z,
+                          point_cloud=sample.point_cloud, camera=sample.camera)
+        g = (_hanging_grasps if hanging else _table_grasps)(method, obs, cfg)
         prop, checks, pins = g.proposal, g.checks, g.pins
         before = unfolded_area_ratio(st.vertices, asset.faces, asset.flat_area, g.before_normal,
                                      cfg.coverage_resolution)

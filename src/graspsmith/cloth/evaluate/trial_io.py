@@ -10,7 +10,7 @@ import zlib
 from pathlib import Path
 
 from graspsmith import __version__
-from graspsmith.cloth.evaluate.eval_cfg import EvalCfg
+from graspsmith.cloth.evaluate.eval_cfg import ClothEvalCfg
 from graspsmith.cloth.evaluate.metrics import compute_metrics
 from graspsmith.cloth.evaluate.records import TrialRecord
 from graspsmith.data.atomic import atomic_write_bytes, atomic_write_json
@@ -42,7 +42,7 @@ def load_record(path: Path) -> TrialRecord | None:
         return None
 
 
-def write_outputs(out: Path, records: list[TrialRecord], method: str, cfg: EvalCfg,
+def write_outputs(out: Path, records: list[TrialRecord], method: str, cfg: ClothEvalCfg,
                   engine_version: str = "") -> dict:
     """Rewrite ``trials.jsonl``, ``metrics.json`` and the coverage plot from records."""
     lines = "".join(json.dumps(r.to_dict(), sort_keys=True) + "\n" for r in records)

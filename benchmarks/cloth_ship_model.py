@@ -1,0 +1,71 @@
+"""Ship a trained GNN inside the package: copy ``DIR/model.pt`` to
+``src/graspsmith/cloth/models/<cloth>_<input>.pt`` and write its model card.
+
+    python benchmarks/cloth_ship_model.py --train-dir models_towel_pc --data data_towel \\
+        --data-command "graspsmith cloth simulate ..." --train-command "graspsmith cloth train ..." \\
+        [--heldout REPORT_DIR ...] [--notes "..."]
+
+``--heldout`` takes ``cloth evaluate`` report directories of this model; their
+``metrics.json`` numbers (trials, grasp success, coverage mean / median, the reading without
+simulator failures) and ``run.json`` method settings go into the card.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from pathlib import Path
+
+
+def _heldout(reports: list[str]) -> dict | None:
+    if not reports:
+        return None
+    out = {}
+    for r in reports:
+        m = json.loads((Path(r) / "metrics.json").read_text())
+        run = json.loads((Path(r) / "run.json").read_text())["config"]
+        mc = run["method_config"]
+        key = "gnn" + ("_screen" if mc.get("screen") else "") + (
+            "_adjacent" if mc.get("pair") == "adjacent" else "")
+        out[key] = {k: m.get(k) for k in ("n_trials", "grasp_success_rate",
+                                          "both_grasps_success_rate", "coverage_mean",
+                                          "coverage_median", "n_sim_failed",
+                                          "without_sim_failed")}
+        out[key]["settings"] = {k: mc.get(k) for k in ("screen", "pair", "min_separation")}
+    return out
+
+
+def main() -> int:
+    from graspsmith.cloth.estimate.gnn import load_model
+    from graspsmith.cloth.estimate.shipped import (
+        MODELS_DIR,
+        check_card,
+        read_card,
+        shipped_name,
+        write_card,
+    )
+
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--train-dir", required=True)
+    ap.add_argument("--data", required=True, help="the training data directory")
+    ap.add_argument("--data-command", required=True)
+    ap.add_argument("--train-command", required=True)
+    ap.add_argument("--heldout", nargs="*", default=[])
+    ap.add_argument("--notes", default="")
+    a = ap.parse_args()
+    src = Path(a.train_dir) / "model.pt"
+    est = load_model(src)
+    MODELS_DIR.mkdir(parents=True, exist_ok=True)
+    dst = MODELS_DIR / f"{shipped_name(est.cloth_type, est.input_mode)}.pt"
+    shutil.copyfile(src, dst)
+    card = write_card(dst, a.train_dir, a.data, data_command=a.data_command,
+                      train_command=a.train_command, heldout=_heldout(a.heldout), notes=a.notes)
+    check_card(dst, read_card(dst))
+    print(f"{dst} ({dst.stat().st_size} bytes), {card}", file=sys.stdout)  # noqa: T201
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,184 @@
+"""Trained GNN models shipped inside the package, each with a model card.
+
+Files (``graspsmith/cloth/models/``)::
+
+    <cloth_type>_<input_mode>.pt          the model (:func:`~.gnn.save_model`)
+    <cloth_type>_<input_mode>.card.json   its card (:data:`CARD_FORMAT`)
+
+A card holds: the model file name and its SHA-256 and size, the cloth type and input mode,
+the model format version, the graspsmith version that trained it, the commands that made
+the data and the model, the data's batch seed, fingerprint and sample count, the epochs,
+best epoch and validation loss, and the held-out results (or null with the reason). ``cloth
+evaluate --method gnn`` / ``cloth predict --method gnn`` without ``--model`` use
+:func:`shipped_model` for the sample's cloth type and ``--input`` (default: the camera's
+point cloud).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from graspsmith.cloth.estimate.graph import INPUT_MODES
+from graspsmith.errors import ModelFileError
+
+MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+CARD_FORMAT = "graspsmith.cloth_model_card"
+CARD_VERSION = 1
+#: The input a shipped model is chosen by when none is named: what a robot sees.
+DEFAULT_INPUT = "pointcloud"
+
+
+def shipped_name(cloth_type: str, input_mode: str) -> str:
+    """``<cloth_type>_<input_mode>`` (file stem of a shipped model)."""
+    return f"{cloth_type}_{input_mode}"
+
+
+def card_path(model: str | Path) -> Path:
+    """The card beside a model file (``x.pt`` -> ``x.card.json``)."""
+    p = Path(model)
+    return p.with_name(p.name[: -len(p.suffix)] + ".card.json") if p.suffix else p.with_name(p.name + ".card.json")
+
+
+def make_command(cloth_type: str, input_mode: str) -> str:
+    """The commands that make a model of this kind (the recipe of the shipped ones)."""
+    epochs = 80 if input_mode == "mesh" else 50
+    return (f"graspsmith cloth simulate --cloth {cloth_type} --num 520 --seed 200 --out "
+            f"data_{cloth_type} && graspsmith cloth train --data data_{cloth_type} --input "
+            f"{input_mode} --epochs {epochs} --val-fraction 0.1 --out models_{cloth_type}_{input_mode}")
+
+
+def read_card(model: str | Path) -> dict:
+    """The card of a model file.
+
+    Raises:
+        ModelFileError: no card, not a card, or a card of another card version.
+    """
+    p = card_path(model)
+    try:
+        card = json.loads(p.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ModelFileError(f"{p}: no readable model card ({type(exc).__name__})") from exc
+    if not isinstance(card, dict) or card.get("card_format") != CARD_FORMAT:
+        raise ModelFileError(f"{p}: not a graspsmith model card")
+    if card.get("card_version") != CARD_VERSION:
+        raise ModelFileError(f"{p}: model card version {card.get('card_version')!r}, this "
+                             f"graspsmith reads version {CARD_VERSION}")
+    return card
+
+
+def check_card(model: str | Path, card: dict) -> None:
+    """Refuse a model whose card does not describe it (one line).
+
+    Raises:
+        ModelFileError: the file's SHA-256 or the format version differs from the card's.
+    """
+    from graspsmith.cloth.estimate.gnn import MODEL_FORMAT_VERSION
+    from graspsmith.data.integrity import sha256_file
+
+    p = Path(model)
+    if card.get("format_version") != MODEL_FORMAT_VERSION:
+        raise ModelFileError(f"{p}: shipped model has format version {card.get('format_version')!r}, "
+                             f"this graspsmith reads version {MODEL_FORMAT_VERSION}")
+    digest = sha256_file(p)
+    if digest != card.get("sha256"):
+        raise ModelFileError(f"{p}: SHA-256 {digest[:12]}... does not match its card "
+                             f"({str(card.get('sha256'))[:12]}...): damaged or replaced")
+
+
+def data_fingerprint(data: str | Path, files: list | None = None) -> dict:
+    """What identifies a training set: the ``cloth simulate`` batch's ``run.json``
+    fingerprint and seed, and the SHA-256 over the sorted samples' checksum files."""
+    import hashlib
+
+    d = Path(data)
+    run = json.loads((d / "run.json").read_text()) if (d / "run.json").is_file() else {}
+    names = sorted(Path(f).name for f in files) if files is not None else sorted(
+        p.name for p in d.glob("sample_*.h5"))
+    h = hashlib.sha256()
+    for n in names:
+        side = d / f"{n}.sha256"
+        h.update(side.read_bytes() if side.is_file() else n.encode())
+    return {"batch_fingerprint": run.get("fingerprint"),
+            "seed": run.get("config", {}).get("seed"), "n_samples": len(names),
+            "samples_sha256": h.hexdigest()}
+
+
+def write_card(model: str | Path, train_dir: str | Path, data: str | Path, *,
+               data_command: str, train_command: str, heldout: dict | None = None,
+               notes: str = "") -> Path:
+    """Write the card of a model file (module docstring) from its training run directory
+    (``train.json``) and data directory; ``heldout`` holds the held-out results (None:
+    not measured, say why in ``notes``). Returns the card's path."""
+    from graspsmith import __version__
+    from graspsmith.cloth.estimate.gnn import load_model
+    from graspsmith.data.atomic import atomic_write_json
+    from graspsmith.data.integrity import sha256_file
+
+    p = Path(model)
+    est = load_model(p)
+    info = json.loads((Path(train_dir) / "train.json").read_text())
+    card = {
+        "card_format": CARD_FORMAT, "card_version": CARD_VERSION,
+        "model_file": p.name, "sha256": sha256_file(p), "bytes": p.stat().st_size,
+        "cloth_type": est.cloth_type, "input_mode": est.input_mode,
+        "format_version": est.meta.get("format_version", _format_version()),
+        "graspsmith_version": est.meta.get("graspsmith_version", __version__),
+        "data_command": data_command, "train_command": train_command,
+        "data": data_fingerprint(data, [x[0] for x in info["split"]["train"] + info["split"]["val"]]),
+        "n_train": info["n_train"], "n_val": info["n_val"],
+        "epochs": info["config"]["epochs"], "best_epoch": info["best_epoch"],
+        "best_val_loss": info.get("best_val_loss"),
+        "train_seconds": info.get("train_seconds_this_call"),
+        "heldout": heldout, "notes": notes,
+    }
+    out = card_path(p)
+    atomic_write_json(out, card)
+    return out
+
+
+def _format_version() -> int:
+    from graspsmith.cloth.estimate.gnn import MODEL_FORMAT_VERSION
+
+    return MODEL_FORMAT_VERSION
+
+
+def shipped_model(cloth_type: str, input_mode: str = DEFAULT_INPUT,
+                  models_dir: str | Path | None = None) -> Path:
+    """The shipped model for a cloth type and input, checked against its card.
+
+    Raises:
+        ModelFileError: none is shipped for them (the message names the command that makes
+            one), or the file does not match its card.
+    """
+    if input_mode not in INPUT_MODES:
+        raise ModelFileError(f"input {input_mode!r} is not one of {INPUT_MODES}")
+    d = Path(models_dir) if models_dir is not None else MODELS_DIR
+    p = d / f"{shipped_name(cloth_type, input_mode)}.pt"
+    if not p.is_file():
+        have = ", ".join(sorted(x.stem for x in d.glob("*.pt"))) or "none"
+        raise ModelFileError(f"no shipped {input_mode} model for cloth type {cloth_type!r} "
+                             f"(shipped: {have}); make one with `{make_command(cloth_type, input_mode)}` "
+                             f"and pass --model models_{cloth_type}_{input_mode}/model.pt")
+    card = read_card(p)
+    if card.get("cloth_type") != cloth_type or card.get("input_mode") != input_mode:
+        raise ModelFileError(f"{card_path(p)}: card is for {card.get('cloth_type')!r} / "
+                             f"{card.get('input_mode')!r}, not {cloth_type!r} / {input_mode!r}")
+    check_card(p, card)
+    return p
+
+
+__all__ = [
+    "CARD_FORMAT",
+    "CARD_VERSION",
+    "DEFAULT_INPUT",
+    "MODELS_DIR",
+    "card_path",
+    "check_card",
+    "data_fingerprint",
+    "make_command",
+    "read_card",
+    "shipped_model",
+    "shipped_name",
+    "write_card",
+]

@@ -1,0 +1,118 @@
+"""``gnn``: a trained GraphSAGE estimator (:mod:`graspsmith.cloth.estimate.gnn`) on the
+camera's point cloud or on the mesh, as the model was trained.
+
+Without a model file it uses the model shipped for the data's cloth type
+(:func:`~graspsmith.cloth.estimate.shipped.shipped_model`; ``input`` picks the camera's
+point cloud, the default, or the mesh). The model is loaded once, when the method is made,
+and refused there (one line) when it was trained for another cloth type or is of another
+format version. It never looks at the key clusters; with ``screen`` a mesh model consults
+the grasp checker on its input mesh, a point-cloud model the camera's free space.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from graspsmith.cloth.methods.base import GraspProposal, Observation
+from graspsmith.cloth.methods.options import MIN_SEPARATION
+from graspsmith.cloth.methods.registry import MethodOption, register_method
+from graspsmith.errors import ConfigError
+
+INPUTS = ("pointcloud", "mesh")
+
+
+@dataclass(frozen=True)
+class GNNMethod:
+    """A trained GNN estimator (module docstring).
+
+    Attributes:
+        model: the model file; "" picks the shipped model for ``cloth_type`` and ``input``.
+        input: ``"pointcloud"`` or ``"mesh"``: which shipped model (None: the point cloud);
+            with ``model`` it must match the model's input if given.
+        cloth_type: the data's cloth type (refuses a model for another one; picks the
+            shipped model).
+        min_separation: horizontal distance between the two grasps [m].
+        grasp_depth: fingertips this far below the grasped node [m].
+        screen: collision-aware choice on the model's own input
+            (:func:`~graspsmith.cloth.estimate.gnn.predict_grasps`): a variant, reported apart.
+        pair: how the two grasps are paired (``"separation"`` or ``"adjacent"``, mesh models).
+        screen_top: nodes considered by screening and adjacent pairing (None: the model's
+            input mode's :data:`~graspsmith.cloth.estimate.gnn.SCREEN_TOP`).
+        model_sha256: the model file's SHA-256 (set on construction; recorded in the
+            evaluation's ``run.json``, so a retrained model never resumes an old report).
+    """
+
+    model: str = ""
+    input: str | None = None
+    cloth_type: str | None = None
+    min_separation: float = 0.2
+    grasp_depth: float = 0.003
+    screen: bool = False
+    pair: str = "separation"
+    screen_top: int | None = None
+    name: str = field(default="gnn", init=False)
+    model_sha256: str = field(default="", init=False)
+    estimator: Any = field(default=None, init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        from graspsmith.cloth.estimate.gnn import PAIR_RULES, load_model
+        from graspsmith.cloth.estimate.shipped import DEFAULT_INPUT, shipped_model
+        from graspsmith.data.integrity import sha256_file
+
+        if self.input is not None and self.input not in INPUTS:
+            raise ConfigError(f"gnn input must be one of {INPUTS}, got {self.input!r}")
+        if self.pair not in PAIR_RULES:
+            raise ConfigError(f"gnn pair must be one of {PAIR_RULES}, got {self.pair!r}")
+        model = self.model
+        if not model:
+            if self.cloth_type is None:
+                raise ConfigError("the gnn method needs a model file (--model) or the cloth "
+                                  "type of the data, to pick the shipped model")
+            model = str(shipped_model(self.cloth_type, self.input or DEFAULT_INPUT))
+            object.__setattr__(self, "model", model)
+        est = load_model(model, cloth_type=self.cloth_type)
+        if self.input is not None and est.input_mode != self.input:
+            raise ConfigError(f"{model}: a {est.input_mode} model, not --input {self.input}")
+        if self.pair == "adjacent" and est.input_mode != "mesh":
+            raise ConfigError(f"--pair adjacent needs a mesh model; {model} reads the "
+                              f"{est.input_mode}")
+        object.__setattr__(self, "estimator", est)
+        if Path(model).is_file():  # part of the evaluation's fingerprint: a retrained
+            object.__setattr__(self, "model_sha256", sha256_file(model))  # model is a new run
+
+    def propose(self, obs: Observation) -> GraspProposal:
+        from graspsmith.cloth.estimate.gnn import predict_grasps
+
+        est = self.estimator
+        pc = obs.cloud() if est.input_mode == "pointcloud" else None
+        res = predict_grasps(est, state=obs.state, point_cloud=pc, table_z=obs.table_z,
+                             min_separation=self.min_separation, grasp_depth=self.grasp_depth,
+                             screen_gripper=obs.gripper if self.screen else None, pair=self.pair,
+                             screen_top=self.screen_top)
+        return GraspProposal(poses=res.poses, target_vertices=res.target_vertices,
+                             labels=res.labels, heat=(res.positions, res.graspability))
+
+
+register_method(
+    "gnn", GNNMethod, "a trained GraphSAGE model (default: the shipped camera model)",
+    options=(
+        MethodOption("--model", "model", str, "gnn: model file (cloth train --out DIR: "
+                     "DIR/model.pt); default: the model shipped for the data's cloth type"),
+        MethodOption("--input", "input", str, "gnn: which shipped model: the camera's point "
+                     "cloud (default) or the mesh", choices=INPUTS),
+        MethodOption("--screen", "screen", is_switch=True,
+                     help="gnn: collision-aware choice among the best nodes on the model's own "
+                          "input (mesh models: the grasp checker on the mesh; point-cloud "
+                          "models: free space seen by the camera)"),
+        MethodOption("--pair", "pair", str, "gnn (mesh models): pair the two grasps by "
+                     "horizontal separation (default), or prefer two key clusters that open "
+                     "the cloth (towel corners sharing an edge, the T-shirt's two shoulders or "
+                     "hem corners)", choices=("separation", "adjacent")),
+        MIN_SEPARATION,
+    ),
+    context=("cloth_type",),
+)
+
+__all__ = ["INPUTS", "GNNMethod"]
