@@ -1,0 +1,124 @@
+"""The GNN models shipped in the package: their cards match the files, they load and
+predict on the bundled sample, and a model for another cloth type is refused."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+pytest.importorskip("torch_geometric")
+
+from graspsmith.cli.main import main as cli_main  # noqa: E402
+from graspsmith.cloth.assets import make_cloth  # noqa: E402
+from graspsmith.cloth.camera import DepthCamera, render_point_cloud  # noqa: E402
+from graspsmith.cloth.estimate.gnn import MODEL_FORMAT_VERSION, load_model  # noqa: E402
+from graspsmith.cloth.estimate.shipped import (  # noqa: E402
+    MODELS_DIR,
+    card_path,
+    read_card,
+    shipped_model,
+)
+from graspsmith.cloth.sample_format import BUNDLED_DIR, read_sample, write_sample  # noqa: E402
+from graspsmith.cloth.types import ClothState  # noqa: E402
+from graspsmith.data.integrity import sha256_file  # noqa: E402
+from graspsmith.errors import ModelFileError  # noqa: E402
+
+SHIPPED = sorted(MODELS_DIR.glob("*.pt"))
+
+
+def test_the_towel_models_and_a_sample_are_shipped():
+    assert {p.stem for p in SHIPPED} >= {"towel_pointcloud", "towel_mesh"}
+    assert (BUNDLED_DIR / "towel.h5").stat().st_size < 200_000
+    assert all(p.stat().st_size < 1_000_000 for p in SHIPPED)
+
+
+@pytest.mark.parametrize("model", SHIPPED, ids=[p.stem for p in SHIPPED])
+def test_card_matches_the_file(model):
+    card = read_card(model)
+    assert card["sha256"] == sha256_file(model) and card["bytes"] == model.stat().st_size
+    assert card["model_file"] == model.name
+    est = load_model(model)
+    assert f"{card['cloth_type']}_{card['input_mode']}" == model.stem
+    assert (est.cloth_type, est.input_mode) == (card["cloth_type"], card["input_mode"])
+    assert card["format_version"] == MODEL_FORMAT_VERSION
+    assert card["train_command"].startswith("graspsmith cloth train")
+    assert card["data"]["n_samples"] == card["n_train"] + card["n_val"] >= 1
+    assert card["epochs"] == {"mesh": 80, "pointcloud": 50}[card["input_mode"]]
+    assert shipped_model(card["cloth_type"], card["input_mode"]) == model
+
+
+@pytest.mark.parametrize("inp", ["pointcloud", "mesh"])
+def test_shipped_model_predicts_on_the_bundled_sample(tmp_path, inp, capsys):
+    png = tmp_path / "grasps.png"
+    assert cli_main(["cloth", "predict", "--sample", "towel", "--input", inp,
+                     "--draw", str(png)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["method"] == "gnn" and out["input_mode"] == inp and out["cloth_type"] == "towel"
+    assert out["settings"]["model"] == str(MODELS_DIR / f"towel_{inp}.pt")
+    assert len(out["grasps"]) == 2 and png.stat().st_size > 1000
+    s = read_sample(BUNDLED_DIR / "towel.h5")
+    a, b = (np.array(g["position"]) for g in out["grasps"])
+    assert np.linalg.norm(a[:2] - b[:2]) >= 0.2  # the default separation
+    for g in out["grasps"]:
+        assert 0 <= g["target_vertex"] < len(s.state.vertices)
+
+
+def _tshirt_sample(tmp_path):
+    ts = make_cloth("tshirt")
+    st = ClothState(ts, ts.rest_vertices.copy(), {"engine": "analytic", "state": "crumpled"})
+    d = tmp_path / "ts"
+    d.mkdir()
+    return write_sample(d / "sample_000000.h5", st,
+                        render_point_cloud(st.vertices, ts.faces, DepthCamera(width=80, height=60)),
+                        seed=0, sample_index=0, scores=None)
+
+
+def test_a_model_for_another_cloth_type_is_refused(tmp_path, capsys):
+    sample = _tshirt_sample(tmp_path)
+    towel = MODELS_DIR / "towel_pointcloud.pt"
+    capsys.readouterr()
+    rc = cli_main(["cloth", "predict", "--model", str(towel), "--sample", str(sample)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "'towel', not 'tshirt'" in err[0]
+    if not (MODELS_DIR / "tshirt_pointcloud.pt").exists():  # none shipped: the recipe
+        rc = cli_main(["cloth", "predict", "--sample", str(sample)])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc == 2 and len(err) == 1
+        assert "no shipped pointcloud model for cloth type 'tshirt'" in err[0]
+        assert "graspsmith cloth train" in err[0] and "--cloth tshirt" in err[0]
+
+
+def test_a_model_that_does_not_match_its_card_is_refused(tmp_path):
+    src = MODELS_DIR / "towel_mesh.pt"
+    shutil.copyfile(src, tmp_path / src.name)
+    card = read_card(src)
+    card["sha256"] = "0" * 64
+    card_path(tmp_path / src.name).write_text(json.dumps(card))
+    with pytest.raises(ModelFileError, match="does not match its card"):
+        shipped_model("towel", "mesh", models_dir=tmp_path)
+    card["sha256"], card["format_version"] = sha256_file(src), MODEL_FORMAT_VERSION + 1
+    card_path(tmp_path / src.name).write_text(json.dumps(card))
+    with pytest.raises(ModelFileError, match="format version"):
+        shipped_model("towel", "mesh", models_dir=tmp_path)
+
+
+@pytest.mark.cloth
+def test_evaluate_gnn_runs_without_a_model(tmp_path):
+    """``cloth evaluate --method gnn`` with no ``--model``: the shipped camera model."""
+    pytest.importorskip("bpy")
+    data = tmp_path / "data"
+    data.mkdir()
+    for suffix in (".h5", ".h5.sha256"):
+        shutil.copyfile(BUNDLED_DIR / f"towel{suffix}", data / f"sample_000000{suffix}")
+    (data / "sample_000000.h5.sha256").write_text(
+        (BUNDLED_DIR / "towel.h5.sha256").read_text().replace("towel.h5", "sample_000000.h5"))
+    out = tmp_path / "rep"
+    assert cli_main(["cloth", "evaluate", "--method", "gnn", "--data", str(data), "--out", str(out),
+                     "--no-progress", "--render", "0", "--settle-time", "0.5"]) == 0
+    run = json.loads((out / "run.json").read_text())["config"]["method_config"]
+    assert run["model"] == str(MODELS_DIR / "towel_pointcloud.pt")
+    assert run["model_sha256"] == sha256_file(MODELS_DIR / "towel_pointcloud.pt")
+    assert json.loads((out / "metrics.json").read_text())["n_records"] == 1
