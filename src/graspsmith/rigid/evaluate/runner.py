@@ -30,7 +30,8 @@ from typing import Any
 import numpy as np
 
 from graspsmith.data.atomic import atomic_write_bytes, atomic_write_json, prepare_run_dir
-from graspsmith.data.grasp_format import GraspSet, read_grasp_set
+from graspsmith.data.grasp_io import read_grasp_set
+from graspsmith.data.grasp_set import GraspSet
 from graspsmith.errors import GraspsmithError, StoreError
 from graspsmith.rigid.evaluate.evaluate_cfg import EvaluateCfg, ProtocolCfg, ServoCfg, servo_for
 from graspsmith.rigid.evaluate.trial import DIRECTIONS, GraspInput, TrialResult
@@ -253,7 +254,7 @@ def evaluate_runs(run_dirs: list[str | os.PathLike], out: str | os.PathLike, cfg
     Raises:
         StoreError: a run directory is not a finished run, or its files are damaged.
     """
-    from graspsmith.rigid.evaluate.metrics import summarize
+    from graspsmith.rigid.evaluate.metrics_summary import summarize
 
     cfg = cfg or EvaluateCfg()
     t0 = time.perf_counter()
