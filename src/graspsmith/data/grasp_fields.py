@@ -58,29 +58,29 @@ FIELDS: dict[str, dict[str, str]] = {
     },
     "pregrasp_joint_values": {
         "shape": "(N, D)", "dtype": "float32|float64", "unit": "rad (revolute) | m (prismatic)",
-        "frame": "joint", "optional": "yes (since graspsmith 0.2)",
+        "frame": "joint", "optional": "yes (absent in files from early development builds)",
         "description": "pregrasp: the fingers opened along their closing direction, contacts "
         "moved out of the object along the normals (root pose = the grasp's)",
     },
     "squeeze_joint_values": {
         "shape": "(N, D)", "dtype": "float32|float64", "unit": "rad (revolute) | m (prismatic)",
-        "frame": "joint", "optional": "yes (since graspsmith 0.2)",
+        "frame": "joint", "optional": "yes (absent in files from early development builds)",
         "description": "squeeze: servo targets past the contacts, contacts moved into the "
         "object along the normals (root pose = the grasp's)",
     },
     "pregrasp_mujoco_qpos": {
         "shape": "(N, Q)", "dtype": "float32|float64", "unit": "rad (hinge) | m (slide)",
-        "frame": "joint", "optional": "yes (since graspsmith 0.2)",
+        "frame": "joint", "optional": "yes (absent in files from early development builds)",
         "description": "pregrasp_joint_values as full MuJoCo joint positions (couplings applied)",
     },
     "squeeze_mujoco_qpos": {
         "shape": "(N, Q)", "dtype": "float32|float64", "unit": "rad (hinge) | m (slide)",
-        "frame": "joint", "optional": "yes (since graspsmith 0.2)",
+        "frame": "joint", "optional": "yes (absent in files from early development builds)",
         "description": "squeeze_joint_values as full MuJoCo joint positions (couplings applied)",
     },
     "max_penetration": {
         "shape": "(N,)", "dtype": "float32|float64", "unit": "m", "frame": "",
-        "optional": "yes (since graspsmith 0.2)",
+        "optional": "yes (absent in files from early development builds)",
         "description": "deepest penetration between the hand's collision geoms and the object "
         "mesh at the grasp (both directions, dense samples; 0 when apart)",
     },

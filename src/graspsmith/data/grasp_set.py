@@ -31,7 +31,7 @@ from graspsmith.tolerances import tol
 HAND_SOURCE_KEYS = ("package", "version", "file")
 #: Allowed deviation of ``|q|`` from 1 (float32 round-off of a normalised quaternion is ~1e-7).
 QUAT_NORM_TOL = tol.quat_norm_store
-#: Optional per-grasp float arrays (since graspsmith 0.2); None when absent.
+#: Optional per-grasp float arrays (absent in files from early development builds); None when absent.
 OPTIONAL_ARRAYS = tuple(f.name for f in ARRAY_FIELDS if f.optional)
 
 
