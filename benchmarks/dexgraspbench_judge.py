@@ -111,7 +111,7 @@ def main() -> None:
     results = []
     for k, run in enumerate(args.runs):
         t0 = time.perf_counter()
-        from graspsmith.data.grasp_format import read_grasp_set
+        from graspsmith.data.grasp_io import read_grasp_set
 
         hand = read_grasp_set(run / "grasps.h5").hand_name
         save_dir = work / f"{EXP_NAME}_{hand}"

@@ -13,7 +13,6 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
-from graspsmith.data.grasp_format import GraspSet
 
 from graspsmith.data.export.dexgraspbench import (
     HandMapping,
@@ -27,6 +26,7 @@ from graspsmith.data.export.dexgraspbench import (
     root_poses,
     write_grasp_files,
 )
+from graspsmith.data.grasp_set import GraspSet
 from graspsmith.errors import ConfigError, HandModelError, StoreError
 
 N = 5

@@ -49,7 +49,7 @@ from typing import Any
 import numpy as np
 
 from graspsmith.data.atomic import atomic_path, atomic_write_json
-from graspsmith.data.grasp_format import GraspSet
+from graspsmith.data.grasp_set import GraspSet
 from graspsmith.errors import ConfigError, HandModelError, ShapeError, StoreError
 
 #: Identity object pose in its ``[x, y, z, qw, qx, qy, qz]`` convention.
@@ -486,7 +486,7 @@ def export_run(run_dir: str | os.PathLike, checkout: str | os.PathLike, grasp_di
         StoreError: the run is not finished or damaged, or lacks the stage datasets.
         ConfigError: its checkout ships no model of the run's hand.
     """
-    from graspsmith.data.grasp_format import read_grasp_set
+    from graspsmith.data.grasp_io import read_grasp_set
     from graspsmith.objects import load_object
 
     run = Path(run_dir)
