@@ -122,6 +122,22 @@ def _cone_wrench_case():
     return make
 
 
+def _hand_points_case():
+    from graspsmith.hands import load_hand
+    from graspsmith.tensor_cfg import TensorCfg
+
+    hand = load_hand("allegro", tensor_cfg=TensorCfg(dtype=F64))
+    B = 3
+    t = 0.05 * torch.randn(B, 3, generator=_gen(10), dtype=F64)
+    rot = torch.linalg.qr(torch.randn(B, 3, 3, generator=_gen(11), dtype=F64))[0]
+    q = hand.lower + (hand.upper - hand.lower) * torch.rand(B, len(hand.joint_names), generator=_gen(12), dtype=F64)
+    joints = hand.coupling.full(q)
+
+    def make():
+        return (hand, t.clone().requires_grad_(True), rot.clone(), joints.clone().requires_grad_(True)), {}
+    return make
+
+
 #: op name -> (case factory, agreement options). Every registered op must have one.
 CASES: dict[str, tuple[Callable[[], Callable], dict[str, Any]]] = {
     "grid_sdf.trilinear": (_grid_case, dict(rtol=1e-9, atol=1e-12)),
@@ -132,6 +148,7 @@ CASES: dict[str, tuple[Callable[[], Callable], dict[str, Any]]] = {
     "qp.box_lsq": (_box_lsq_case, dict(outputs=lambda r: (r.value, r.converged, r.finite),
                                        rtol=1e-9, atol=1e-12)),
     "force_closure.cone_wrench": (_cone_wrench_case, dict(rtol=1e-12, atol=1e-14)),
+    "hands.hand_points": (_hand_points_case, dict(rtol=1e-9, atol=1e-12)),
 }
 
 
@@ -142,7 +159,7 @@ def check_op(name: str) -> None:
 
 
 def test_the_package_registers_its_kernels_and_each_has_a_case():
-    assert len(PACKAGE_OPS) >= 6, PACKAGE_OPS
+    assert len(PACKAGE_OPS) >= 7, PACKAGE_OPS
     missing = sorted(set(PACKAGE_OPS) - set(CASES))
     assert not missing, f"registered ops without an agreement case in tests/ops/test_ops.py: {missing}"
 

@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 import torch
 
-from graspsmith.backend import Backend, use_compiled
+from graspsmith.backend import Backend, dispatch
 from graspsmith.errors import HandModelError, ShapeError
 from graspsmith.hands.build import HandData, prepare_hand
 from graspsmith.hands.collision_geoms import CollisionGeoms
@@ -29,6 +29,7 @@ from graspsmith.hands.link_geometry import LinkGeometry
 from graspsmith.hands.mjcf import ModelSource
 from graspsmith.hands.point_kinematics import HandPoints, LinkVectorKinematics
 from graspsmith.hands.spec import HandSpec
+from graspsmith.ops import Op, register_op
 from graspsmith.tensor_cfg import TensorCfg
 
 log = logging.getLogger(__name__)
@@ -264,13 +265,21 @@ class HandModel:
             backend: ``"auto"`` | ``"compiled"`` | ``"torch"``.
         """
         self._check_q(q)
-        joints = self.coupling.full(q)
+        return dispatch(HAND_POINTS, backend, translation.device)(
+            self, translation, rotation, self.coupling.full(q))
+
+    def _hand_points_fused(self, translation: torch.Tensor, rotation: torch.Tensor,
+                           joints: torch.Tensor) -> HandPoints:
+        """:meth:`hand_points` by the fused compiled pass; ``joints``: (B, J) every joint."""
         B = translation.shape[0]
-        if use_compiled(backend, translation.device):
-            cand, nrm, xaxis, centers, surf, g_origin, axes = self._link_vectors(
-                translation, rotation, joints).split(self._point_split, dim=1)
-            return HandPoints(cand, nrm, xaxis, centers, surf, g_origin,
-                              axes.reshape(B, -1, 3, 3).transpose(-1, -2))
+        cand, nrm, xaxis, centers, surf, g_origin, axes = self._link_vectors(
+            translation, rotation, joints).split(self._point_split, dim=1)
+        return HandPoints(cand, nrm, xaxis, centers, surf, g_origin,
+                          axes.reshape(B, -1, 3, 3).transpose(-1, -2))
+
+    def _hand_points_fk(self, translation: torch.Tensor, rotation: torch.Tensor,
+                        joints: torch.Tensor) -> HandPoints:
+        """:meth:`hand_points` through the torch forward kinematics (any device)."""
         fk = self.tree.forward(translation, rotation, joints)
         cand, nrm = self.contact_candidates(fk)
         xaxis = fk.link_rot.index_select(1, self._cand_link)[..., :, 0]
@@ -370,4 +379,13 @@ class HandModel:
         }
 
 
-__all__ = ["HandModel"]
+
+
+#: The hand's world-frame vectors (candidates, normals, link x-axes, sphere centres, surface
+#: samples, geom frames) for ``(hand, translation (B, 3) [m], rotation (B, 3, 3),
+#: joints (B, J))``: the fused compiled pass, or torch forward kinematics.
+HAND_POINTS = register_op(Op(
+    "hands.hand_points", compiled=HandModel._hand_points_fused, reference=HandModel._hand_points_fk,
+    doc="(hand, translation (B,3) [m], rotation (B,3,3), joints (B,J)) -> HandPoints, world frame"))
+
+__all__ = ["HAND_POINTS", "HandModel"]
