@@ -141,6 +141,15 @@ def replay(run_dir: Path, i: int, kp: float = 10.0, kv: float = 0.1, torque: flo
         data.qpos[model.jnt_qposadr[model.joint(name).id]] = v
     pose = np.concatenate([-R.T @ g["translation"], [q[0], -q[1], -q[2], -q[3]]])
     data.qpos[qa: qa + 7] = pose
+    # where each hand body sits at the grasp, in the object frame (x_obj = R x + t)
+    grasp_qpos = data.qpos.copy()
+    for name, v in zip(g["mujoco_joint_names"], g["mujoco_qpos"], strict=True):
+        grasp_qpos[model.jnt_qposadr[model.joint(name).id]] = v
+    at_grasp = mujoco.MjData(model)
+    at_grasp.qpos[:] = grasp_qpos
+    mujoco.mj_kinematics(model, at_grasp)
+    bodies = {model.body(b).name: (R @ at_grasp.xpos[b] + g["translation"]).tolist()
+              for b in range(1, model.nbody) if b != obj}
     mujoco.mj_forward(model, data)
     placed = hand_object_contacts(model, data)
 
@@ -179,6 +188,7 @@ def replay(run_dir: Path, i: int, kp: float = 10.0, kv: float = 0.1, torque: flo
         "squeezed_contacts": len(squeezed),
         "push_+x_displacement_mm": round(1e3 * worst, 2),
         "push_+x_held": worst < HELD_WITHIN,
+        "bodies": bodies,
         "note": "MuJoCo collides a mesh geom as its convex hull, so deepest_contact_mm is not the "
                 "report's D; `graspsmith rigid view` replays exactly what `rigid evaluate` scored",
     }

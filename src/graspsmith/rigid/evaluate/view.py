@@ -105,6 +105,7 @@ def load_trial(run_dir: str | Path, grasp_index: int, protocol: str = "graspqp",
         ConfigError: an unknown protocol or a grasp index out of range.
     """
     from graspsmith.rigid.evaluate.runner import _object_spec, _scene_for, grasp_inputs, load_run
+    from graspsmith.rigid.run_hand import run_hand_spec
 
     cfg = evaluate or EvaluateCfg()
     if protocol not in PROTOCOLS:
@@ -115,9 +116,10 @@ def load_trial(run_dir: str | Path, grasp_index: int, protocol: str = "graspqp",
         raise ConfigError(f"--grasp must be an index in [0, {gs.n_grasps - 1}] ({run.path} holds "
                           f"{gs.n_grasps} grasps), got {grasp_index!r}")
     proto = ProtocolCfg.named(protocol)
-    servo = cfg.servo_override or servo_for(gs.hand_name)
+    spec = run_hand_spec(run.path, gs.hand_name)  # the hand that made the run, not its name
+    servo = cfg.servo_override or servo_for(spec)
     scene = _scene_for(run.path, gs.joint_names, _object_spec(gs), gs.object_scale, proto, servo, cfg)
-    return scene, grasp_inputs(gs)[grasp_index], proto
+    return scene, grasp_inputs(gs, spec)[grasp_index], proto
 
 
 def _start_qpos(scene: GraspScene, g: GraspInput, proto: ProtocolCfg) -> np.ndarray:
