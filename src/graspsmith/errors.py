@@ -60,6 +60,10 @@ class ResumeConflictError(StoreError):
     """A rerun into an existing output directory with a different configuration."""
 
 
+class RunLockedError(StoreError):
+    """Another live process writes into the same ``--out`` directory (message names it)."""
+
+
 class ClusterError(GraspsmithError):
     """A Ray cluster to join does not answer or refuses the driver (message names the address)."""
 
@@ -79,6 +83,7 @@ __all__ = [
     "MeshError",
     "NonFiniteError",
     "ResumeConflictError",
+    "RunLockedError",
     "ShapeError",
     "SimulationError",
     "StoreError",

@@ -175,11 +175,14 @@ def test_model_round_trips_through_predict_cli(tiny_model, capsys):
 def test_other_version_or_cloth_type_is_refused(tiny_model, tmp_path, capsys):
     import torch
 
+    from graspsmith.data.integrity import sha256_file, write_checksum_file
+
     _, _, res, _, _ = tiny_model
     blob = torch.load(res.model, weights_only=True)
     blob["format_version"] = 99
     bad = tmp_path / "v99.pt"
     torch.save(blob, bad)
+    write_checksum_file(bad, sha256_file(bad))  # a verifiable file, refused for its content
     with pytest.raises(ModelFileError, match="version 99"):
         load_model(bad)
     with pytest.raises(ModelFileError, match="tshirt"):
@@ -198,6 +201,7 @@ def test_other_version_or_cloth_type_is_refused(tiny_model, tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and "tshirt" in err[0]
     (tmp_path / "junk.pt").write_bytes(b"not a model")
+    write_checksum_file(tmp_path / "junk.pt", sha256_file(tmp_path / "junk.pt"))
     with pytest.raises(ModelFileError, match="not a readable"):
         load_model(tmp_path / "junk.pt")
 

@@ -2,13 +2,20 @@
 
 Each command group lives in its own module with a ``register(subparsers)`` function; heavy
 imports happen inside the command functions so ``graspsmith --help`` is instant.
-Every :class:`~graspsmith.errors.GraspsmithError` becomes one line on stderr and exit 2.
+Every failure becomes one line on stderr and exit 2: a
+:class:`~graspsmith.errors.GraspsmithError` prints its message; an ``OSError`` (disk full,
+read-only file system, a path through a file), a ``MemoryError`` and any other exception
+print their kind and message (``GRASPSMITH_TRACEBACK=1`` shows the traceback instead, for
+bug reports). ``--trust-unverified``, accepted anywhere on the command line, reads files
+that have no graspsmith manifest or checksum (made by other tools) without verifying them.
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import logging
+import os
 import sys
 from collections.abc import Sequence
 
@@ -24,6 +31,10 @@ def build_parser() -> argparse.ArgumentParser:
         description="Robot grasp synthesis (GraspQP) and cloth grasping, proven in simulation.",
     )
     parser.add_argument("--version", action="version", version=f"graspsmith {__version__}")
+    parser.add_argument("--trust-unverified", action="store_true",
+                        help="read run directories, datasets and models that have no graspsmith "
+                             "manifest or checksum (made by other tools) without verifying them; "
+                             "accepted anywhere on the command line")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     hands.register(sub)
     rigid.register(sub)
@@ -34,16 +45,47 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
+    if "--trust-unverified" in argv:
+        from graspsmith.data.manifest import TRUST_ENV
+
+        argv = [a for a in argv if a != "--trust-unverified"]
+        os.environ[TRUST_ENV] = "1"  # spawned workers inherit it
     if argv[:3] == ["rigid", "dataset", "status"]:  # the spelling of issue 9 and the docs
         argv = ["rigid", "dataset-status", *argv[3:]]
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     try:
         return int(args.func(args) or 0)
-    except GraspsmithError as exc:
-        print(f"graspsmith: error: {exc}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
         print("graspsmith: interrupted; finished work is kept, rerun the same command to resume",
               file=sys.stderr)
         return 130
+    except Exception as exc:
+        if os.environ.get("GRASPSMITH_TRACEBACK") == "1":
+            raise
+        print(f"graspsmith: error: {one_line(exc)}", file=sys.stderr)
+        return 2
+
+
+#: What an ``OSError`` means for the user, by errno.
+_OS_HINTS = {
+    errno.ENOSPC: "the disk is full; free space and rerun the same command to resume",
+    errno.EDQUOT: "the disk quota is exceeded; free space and rerun the same command to resume",
+    errno.EROFS: "the file system is read-only; choose an --out on a writable one",
+    errno.EACCES: "permission denied",
+    errno.ENOTDIR: "a part of the path is a file, not a directory",
+}
+
+
+def one_line(exc: BaseException) -> str:
+    """The message of any exception as one line (what the CLI prints)."""
+    if isinstance(exc, GraspsmithError):
+        text = str(exc)
+    elif isinstance(exc, OSError) and exc.errno in _OS_HINTS:
+        where = f" ({exc.filename})" if exc.filename else ""
+        text = f"{_OS_HINTS[exc.errno]}{where} [{os.strerror(exc.errno)}]"
+    elif isinstance(exc, MemoryError):
+        text = f"out of memory ({exc or 'the request is too large for this machine'}); use smaller sizes"
+    else:
+        text = f"{type(exc).__name__}: {exc}"
+    return " ".join(text.split())[:2000]

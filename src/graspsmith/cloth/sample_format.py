@@ -49,6 +49,7 @@ from graspsmith.cloth.camera import DepthCamera, PointCloud
 from graspsmith.cloth.types import ClothAsset, ClothState
 from graspsmith.data.atomic import atomic_path
 from graspsmith.data.integrity import sha256_file, verify_checksum_file, write_checksum_file
+from graspsmith.data.manifest import verify_file
 from graspsmith.errors import StoreError
 
 if TYPE_CHECKING:  # scoring is optional at run time (see compute_scores)
@@ -198,7 +199,8 @@ def _natural(d: dict) -> dict:
 
 
 def verify_sample(path: str | Path, *, required: bool = False) -> bool:
-    """Check a sample file against its ``.sha256`` checksum file (without opening it as HDF5).
+    """Check a sample file against its ``.sha256`` checksum file and, inside a ``cloth
+    simulate`` directory, its ``MANIFEST.sha256`` (without opening it as HDF5).
 
     Returns:
         True when verified; False when there is no checksum file and ``required`` is False.
@@ -209,7 +211,8 @@ def verify_sample(path: str | Path, *, required: bool = False) -> bool:
     path = Path(path)
     if not path.is_file():
         raise StoreError(f"{path}: no such sample file")
-    return verify_checksum_file(path, required=required)
+    in_root = verify_file(path, required=False)
+    return verify_checksum_file(path, required=required) or in_root
 
 
 def read_sample(path: str | Path, *, require_checksum: bool = False) -> ClothSample:
@@ -275,8 +278,10 @@ def read_sample(path: str | Path, *, require_checksum: bool = False) -> ClothSam
         raise
     except FileNotFoundError as exc:
         raise StoreError(f"{path}: no such sample file") from exc
-    except (OSError, KeyError, ValueError, TypeError, AttributeError, json.JSONDecodeError) as exc:
-        raise StoreError(f"{path}: corrupted or incomplete cloth sample ({type(exc).__name__}: {exc})") from exc
+    except (OSError, RuntimeError, KeyError, ValueError, TypeError, AttributeError,
+            json.JSONDecodeError) as exc:  # h5py raises RuntimeError for damaged metadata
+        raise StoreError(f"{path}: corrupted or incomplete cloth sample ({type(exc).__name__}: "
+                         f"{' '.join(str(exc).split())[:200]})") from exc
 
 
 __all__ = ["FORMAT_NAME", "FORMAT_VERSION", "SCORE_MODES", "ClothSample", "compute_scores",

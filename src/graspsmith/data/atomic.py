@@ -3,7 +3,8 @@
 A file is written to a temporary sibling in the same directory, flushed and fsynced, then
 ``os.replace``-d into place, so a reader sees either the old file or the whole new one and
 a killed process leaves no half-written result (only a ``.tmp-*`` file that the next run
-removes).
+removes). Inside a graspsmith directory the file's SHA-256 is recorded in the directory's
+``MANIFEST.sha256`` just before the rename (:mod:`graspsmith.data.manifest`).
 """
 
 from __future__ import annotations
@@ -17,9 +18,9 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from graspsmith.errors import ResumeConflictError, StoreError
-
-TMP_PREFIX = ".tmp-"
+from graspsmith.data import manifest, run_lock
+from graspsmith.data.manifest import LOCK_NAME, MANIFEST_NAME, TMP_PREFIX
+from graspsmith.errors import IntegrityError, ResumeConflictError, StoreError
 
 
 def _create_temp(target: Path) -> Path:
@@ -59,18 +60,31 @@ def atomic_path(target: str | os.PathLike) -> Iterator[Path]:
             with h5py.File(tmp, "w") as f: ...
     """
     target = Path(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
+    _make_parent(target)
     tmp_path = _create_temp(target)
     try:
         yield tmp_path
         with open(tmp_path, "rb") as fh:
             os.fsync(fh.fileno())
+        root = manifest.find_root(target)
+        if root is not None:  # listed before it is published: a present file is always listed
+            manifest.record(target, manifest.sha256_of(tmp_path), root)
         os.replace(tmp_path, target)
         _fsync_dir(target.parent)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             tmp_path.unlink()
         raise
+
+
+def _make_parent(target: Path) -> None:
+    """Create ``target``'s folder; a path through a file is one clear StoreError."""
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+    except (NotADirectoryError, FileExistsError) as exc:
+        bad = next((p for p in (target.parent, *target.parent.parents) if p.exists() and not p.is_dir()),
+                   target.parent)
+        raise StoreError(f"cannot write {target}: {bad} is a file, not a directory") from exc
 
 
 def atomic_write_bytes(target: str | os.PathLike, data: bytes) -> None:
@@ -178,39 +192,76 @@ def prepare_run_dir(out: str | os.PathLike, config: dict, kind: str,
         if not path.is_dir():
             raise StoreError(f"--out {str(path)!r} exists and is not a directory")
         if marker.exists():
+            run_lock.acquire(path)
             try:
-                old = json.loads(marker.read_text())
-            except (OSError, json.JSONDecodeError) as exc:
-                raise StoreError(f"{marker} is unreadable ({exc}); move the directory away") from exc
-            if not isinstance(old, dict):
-                raise StoreError(f"{marker} holds no run record ({type(old).__name__}); move the directory away")
-            if old.get("kind") != kind:
-                raise ResumeConflictError(
-                    f"{str(path)!r} already holds a {old.get('kind')!r} run, not a {kind!r} run "
-                    "with this configuration; choose another --out or delete it"
-                )
-            if old.get("fingerprint") != fp:
-                was = {k: old[k] for k in ("config", "inputs") if k in old}
-                if inputs is not None and "inputs" not in was:
-                    raise ResumeConflictError(
-                        f"{str(path)!r} holds a {kind!r} run made before graspsmith recorded the "
-                        "content of input files, so resuming it cannot be checked; choose "
-                        "another --out or delete it")
-                raise ResumeConflictError(
-                    f"{str(path)!r} already holds a {old.get('kind')!r} run with a different "
-                    f"configuration ({describe_differences(was, record)}); "
-                    "choose another --out or delete it"
-                )
-            remove_stale_temps(path)
+                _check_resume(path, kind, fp, record, inputs)
+            except BaseException:
+                run_lock.release(path)
+                raise
             return path, True
-        if any(p.name for p in path.iterdir() if not p.name.startswith(TMP_PREFIX)):
+        if any(p.name for p in path.iterdir()
+               if not p.name.startswith(TMP_PREFIX) and p.name not in (LOCK_NAME, MANIFEST_NAME)):
             raise StoreError(f"--out {str(path)!r} is not empty and holds no graspsmith run.json")
-    path.mkdir(parents=True, exist_ok=True)
+    _make_parent(marker)
+    run_lock.acquire(path)
+    if marker.exists():  # another writer created it between our checks and the lock
+        run_lock.release(path)
+        return prepare_run_dir(out, config, kind, inputs)
+    manifest.create_manifest(path)
     atomic_write_json(marker, {"kind": kind, "fingerprint": fp, **record})
     return path, False
 
 
+def _check_resume(path: Path, kind: str, fp: str, record: dict, inputs: dict | None) -> None:
+    """Refuse to resume ``path`` unless its ``run.json`` is intact and of this run."""
+    marker = path / "run.json"
+    if (path / MANIFEST_NAME).is_file():
+        manifest.verify_file(marker)
+    try:
+        old = json.loads(marker.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise StoreError(f"{marker} is unreadable ({exc}); move the directory away") from exc
+    if not isinstance(old, dict):
+        raise StoreError(f"{marker} holds no run record ({type(old).__name__}); move the directory away")
+    if old.get("kind") != kind:
+        raise ResumeConflictError(
+            f"{str(path)!r} already holds a {old.get('kind')!r} run, not a {kind!r} run "
+            "with this configuration; choose another --out or delete it"
+        )
+    if old.get("fingerprint") != fp:
+        was = {k: old[k] for k in ("config", "inputs") if k in old}
+        if inputs is not None and "inputs" not in was:
+            raise ResumeConflictError(
+                f"{str(path)!r} holds a {kind!r} run made before graspsmith recorded the "
+                "content of input files, so resuming it cannot be checked; choose "
+                "another --out or delete it")
+        raise ResumeConflictError(
+            f"{str(path)!r} already holds a {old.get('kind')!r} run with a different "
+            f"configuration ({describe_differences(was, record)}); "
+            "choose another --out or delete it"
+        )
+    remove_stale_temps(path)
+    _check_resumed_manifest(path)
+
+
+def _check_resumed_manifest(path: Path) -> None:
+    """A resumed directory must have a manifest.
+
+    A directory made before graspsmith kept manifests is refused, or adopted as it is under
+    ``--trust-unverified``. The other files are checked where they are used (a damaged shard
+    or checkpoint is computed again).
+    """
+    if not (path / MANIFEST_NAME).is_file():
+        if not manifest.trust_unverified():
+            raise IntegrityError(
+                f"{str(path)!r} holds a run made before graspsmith kept a {MANIFEST_NAME}, so its "
+                "files cannot be verified; choose another --out, or pass --trust-unverified to "
+                "adopt its files as they are")
+        manifest.create_manifest(path, adopt=True)
+
+
 __all__ = [
+    "TMP_PREFIX",
     "atomic_path",
     "atomic_write_bytes",
     "atomic_write_json",

@@ -12,6 +12,7 @@ import numpy as np
 from graspsmith.data.atomic import atomic_path
 from graspsmith.data.catalog import Catalog
 from graspsmith.data.grasp_format import read_grasp_set
+from graspsmith.data.manifest import trust_unverified, verify_tree
 
 #: Scalar columns of :attr:`DatasetTable.records` (besides ``translation``, ``quaternion_wxyz``).
 RECORD_DTYPE = np.dtype([
@@ -139,19 +140,28 @@ def _unit_success(table: Path, grasp_ids: np.ndarray) -> np.ndarray:
 
 
 def open_dataset(path: str | os.PathLike) -> DatasetTable:
-    """Load every done unit of the dataset at ``path`` (each grasp file checksum-verified).
+    """Load every done unit of the dataset at ``path``.
+
+    Every file is checked against its manifest first (the dataset's own, then each unit's
+    run directory and evaluation report, :func:`graspsmith.data.manifest.verify_tree`), and
+    every grasp file against its sidecar; ``--trust-unverified`` skips these checks.
 
     Raises:
-        StoreError: not a dataset, or a unit's grasp file is missing or damaged.
+        StoreError: not a dataset, or a unit's grasp file is missing or damaged
+            (:class:`~graspsmith.errors.IntegrityError`: a file differs from its manifest).
     """
     root = Path(path)
     with Catalog.open(root) as cat:
         units = cat.units("done")
+    verify_tree(root, nested=False)
     parts: list[np.ndarray] = []
     joints: list[np.ndarray] = []
     names: dict[str, tuple[str, ...]] = {}
     for u in units:
-        gs = read_grasp_set(root / u.run_dir / "grasps.h5")
+        verify_tree(root / u.run_dir)
+        if (root / EVALUATIONS_DIR / u.key).is_dir():
+            verify_tree(root / EVALUATIONS_DIR / u.key)
+        gs = read_grasp_set(root / u.run_dir / "grasps.h5", require_checksum=not trust_unverified())
         n = gs.n_grasps
         rec = np.zeros(n, dtype=RECORD_DTYPE)
         rec["unit"], rec["object"], rec["hand"], rec["grasp_type"] = u.key, u.object, u.hand, u.grasp_type

@@ -23,6 +23,7 @@ import os
 import re
 from pathlib import Path
 
+from graspsmith.data import manifest
 from graspsmith.data.atomic import atomic_write_bytes
 from graspsmith.errors import IntegrityError, StoreError
 
@@ -130,6 +131,25 @@ def verify_checksum_file(path: str | os.PathLike, *, required: bool) -> bool:
     return True
 
 
+def verify_stored_file(path: str | os.PathLike, *, trust_unverified: bool = False) -> None:
+    """Refuse ``path`` unless its bytes are verified: by the manifest of its graspsmith
+    directory, by its ``<path>.sha256`` checksum file, or both where both exist.
+
+    Args:
+        path: the file.
+        trust_unverified: accept a file with neither (``--trust-unverified`` does the same).
+    Raises:
+        IntegrityError: a mismatch, or nothing to verify it against.
+    """
+    if trust_unverified or manifest.trust_unverified():
+        return
+    verified = manifest.verify_file(path, required=False)
+    if not verify_checksum_file(path, required=False) and not verified:
+        raise IntegrityError(f"{path} has no checksum file {checksum_path(path).name} and is in no "
+                             f"graspsmith directory with a {manifest.MANIFEST_NAME}, so it cannot be "
+                             "verified (pass --trust-unverified to use a file made by another tool)")
+
+
 __all__ = [
     "CHECKSUM_SUFFIX",
     "checksum_path",
@@ -138,5 +158,6 @@ __all__ = [
     "sha256_file",
     "verify_checksum_file",
     "verify_sha256",
+    "verify_stored_file",
     "write_checksum_file",
 ]

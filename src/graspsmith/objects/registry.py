@@ -157,12 +157,18 @@ def resolve_object(spec: str | Path) -> ResolvedObject:
     Raises:
         AssetNotFoundError: an unknown YCB name (the message suggests close names) or a
             missing file.
-        ConfigError: a malformed primitive spec, or a directory instead of a mesh file.
+        ConfigError: a malformed primitive spec, a directory instead of a mesh file, or a
+            ``ycb:`` name that leaves the YCB folder (``ycb:../../x``, an absolute path).
     """
     s = str(spec)
     if s.startswith(YCB_PREFIX):
         name = s[len(YCB_PREFIX) :]
-        path = ycb_directory() / f"{name}.stl"
+        base = ycb_directory()
+        path = base / f"{name}.stl"
+        if ("/" in name or "\\" in name or name in ("", ".", "..")
+                or not path.resolve().is_relative_to(base.resolve())):
+            raise ConfigError(f"YCB object name {name!r} is not a plain name: a 'ycb:' name may not "
+                              f"leave the YCB folder {base}")
         if not path.is_file():
             known = [n[len(YCB_PREFIX) :] for n in list_ycb()]
             close = difflib.get_close_matches(name, known, n=3, cutoff=0.4)

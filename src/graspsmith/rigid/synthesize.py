@@ -13,7 +13,6 @@ Run directory layout (all writes atomic; a killed run resumes where it stopped):
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import hashlib
 import logging
@@ -25,10 +24,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from graspsmith.data import run_lock
 from graspsmith.data.atomic import atomic_path, prepare_run_dir
 from graspsmith.data.grasp_format import (
     GraspSet,
     concat_grasp_sets,
+    meta_path_for,
     read_grasp_set,
     write_grasp_set,
 )
@@ -38,6 +39,7 @@ from graspsmith.data.integrity import (
     verify_checksum_file,
     write_checksum_file,
 )
+from graspsmith.data.manifest import remove_file, trust_unverified, verify_file
 from graspsmith.errors import ConfigError, StoreError
 from graspsmith.geometry.rotations import matrix_to_quat
 from graspsmith.rigid.energy.total import GraspEnergy
@@ -127,10 +129,9 @@ class GraspSynthesizer:
         sampler = self.sampler(k, batch_size)
         if checkpoint is not None and checkpoint.exists():
             try:
-                verify_checksum_file(checkpoint, required=False)
-                sampler.load_state_dict(torch.load(checkpoint, weights_only=False))
+                sampler.load_state_dict(load_checkpoint(checkpoint))
                 log.info("batch %d resumed at step %d", k, sampler.step_count)
-            except Exception as exc:  # torch.load/unpickling raise many types for a bad file
+            except Exception as exc:  # torch.load raises many types for a bad file
                 log.warning("checkpoint %s is unreadable (%s); batch %d restarts from scratch",
                             checkpoint, _one_line(exc), k)
                 _remove_with_checksum(checkpoint)
@@ -140,9 +141,7 @@ class GraspSynthesizer:
             if progress is not None:
                 progress(k, stats)
             if checkpoint is not None and cfg.checkpoint_every and stats.step % cfg.checkpoint_every == 0:
-                with atomic_path(checkpoint) as tmp:
-                    torch.save(sampler.state_dict(), tmp)
-                    write_checksum_file(checkpoint, sha256_file(tmp))
+                save_checkpoint(checkpoint, sampler.state_dict())
         if cfg.refine.n_steps:
             def refine_progress(i: int) -> None:
                 if progress is not None:
@@ -251,10 +250,37 @@ def _one_line(exc: BaseException) -> str:
 
 
 def _remove_with_checksum(path: Path) -> None:
-    """Delete a file and its ``.sha256`` checksum file (either may be missing)."""
+    """Delete a file and its ``.sha256`` checksum file (either may be missing), and drop
+    both from the run's manifest."""
     for p in (path, checksum_path(path)):
-        with contextlib.suppress(FileNotFoundError):
-            p.unlink()
+        remove_file(p)
+
+
+def save_checkpoint(path: Path, state: dict) -> None:
+    """Write an optimiser state (tensors, numbers, tuples only) atomically, with its
+    ``.sha256`` checksum file; the run's manifest lists both."""
+    with atomic_path(path) as tmp:
+        torch.save(state, tmp)
+        write_checksum_file(path, sha256_file(tmp))
+
+
+def load_checkpoint(path: Path) -> dict:
+    """Read a checkpoint written by :func:`save_checkpoint`; nothing in it can run code.
+
+    The bytes are checked against the run's manifest and the checksum file first, then
+    unpickled with ``weights_only=True`` (tensors and plain containers only: a pickle that
+    names any other object is refused, also under ``--trust-unverified``).
+
+    Raises:
+        IntegrityError: the file is not the one the run recorded.
+        Exception: whatever ``torch.load`` raises for a foreign or damaged file.
+    """
+    verify_file(path, required=False)
+    verify_checksum_file(path, required=not trust_unverified())
+    state = torch.load(path, map_location="cpu", weights_only=True)
+    if not isinstance(state, dict):
+        raise StoreError(f"{path} holds no optimiser state ({type(state).__name__})")
+    return state
 
 
 def synthesize(
@@ -279,6 +305,7 @@ def synthesize(
     """
     if workers < 1:
         raise ConfigError(f"workers must be >= 1, got {workers}")
+    check_plausible_size(cfg)
     t0 = time.perf_counter()
     syn = GraspSynthesizer(cfg)
     if check_size:
@@ -289,12 +316,45 @@ def synthesize(
     hand_file = None
     if out is not None:
         run_dir, _ = prepare_run_dir(out, cfg.to_dict(), "rigid.generate", inputs=syn.inputs())
-        # The reduced hand model whose joint order ``mujoco_qpos`` follows (no arm, no
-        # free joint, couplings as equalities), so a simulator needs no graspsmith code.
-        hand_path = run_dir / HAND_MODEL_FILE
-        if not hand_path.exists():
-            syn.hand.write_mujoco_xml(hand_path, assets_dir=HAND_ASSETS_DIR)
         hand_file = HAND_MODEL_FILE
+    try:
+        if run_dir is not None:
+            # The reduced hand model whose joint order ``mujoco_qpos`` follows (no arm, no
+            # free joint, couplings as equalities), so a simulator needs no graspsmith code.
+            hand_path = run_dir / HAND_MODEL_FILE
+            if hand_path.exists():
+                verify_file(hand_path)  # steers every result: a changed one is refused
+            else:
+                syn.hand.write_mujoco_xml(hand_path, assets_dir=HAND_ASSETS_DIR)
+        return _synthesize_batches(cfg, syn, run_dir, hand_file, progress, workers, t0)
+    finally:
+        if run_dir is not None:
+            run_lock.release(run_dir)
+
+
+#: Largest ``num_grasps`` and ``batch_size`` accepted (refused before anything is allocated
+#: or written; a batch holds about 20 kB per grasp in float64 while it is optimised).
+MAX_NUM_GRASPS = 100_000_000
+MAX_BATCH_SIZE = 1_000_000
+
+
+def check_plausible_size(cfg: SynthesisCfg) -> None:
+    """Refuse sizes no machine can hold before anything is allocated or written.
+
+    Raises:
+        ConfigError: ``num_grasps`` above :data:`MAX_NUM_GRASPS` or ``batch_size`` above
+            :data:`MAX_BATCH_SIZE` (the message shows the value).
+    """
+    if cfg.num_grasps > MAX_NUM_GRASPS:
+        raise ConfigError(f"num_grasps {cfg.num_grasps} is implausible (at most {MAX_NUM_GRASPS:,} per "
+                          "run; split larger sets with `graspsmith rigid dataset`)")
+    if cfg.batch_size > MAX_BATCH_SIZE:
+        raise ConfigError(f"batch_size {cfg.batch_size} is implausible (at most {MAX_BATCH_SIZE:,})")
+
+
+def _synthesize_batches(cfg: SynthesisCfg, syn: GraspSynthesizer, run_dir: Path | None,
+                        hand_file: str | None, progress: ProgressFn | None, workers: int,
+                        t0: float) -> SynthesisResult:
     done: dict[int, GraspSet] = {}
     todo: list[_BatchJob] = []
     for k, bsize in enumerate(syn.batch_sizes()):
@@ -304,11 +364,13 @@ def synthesize(
             ckpt = run_dir / "checkpoints" / f"batch_{k:04d}.pt"
             if shard.exists():
                 try:
+                    verify_file(meta_path_for(shard), required=False)
+                    verify_file(shard, required=False)
                     done[k] = read_grasp_set(shard, require_checksum=True)
                     continue
                 except StoreError as exc:  # damaged: compute the batch again
                     log.warning("%s; batch %d is computed again", exc, k)
-                    shard.unlink()
+                    remove_file(shard)
         todo.append(_BatchJob(k, bsize, shard, ckpt, hand_file))
     reused = len(done)
     if workers > 1 and len(todo) > 1:

@@ -49,6 +49,7 @@ from typing import Any
 from graspsmith.data.atomic import prepare_run_dir
 from graspsmith.data.catalog import UNITS_DIR, Catalog, CatalogSummary
 from graspsmith.data.dataset import EVALUATIONS_DIR
+from graspsmith.data.manifest import record
 from graspsmith.errors import ConfigError, GraspsmithError
 from graspsmith.scale.cluster import join_cluster
 from graspsmith.scale.dataset_cfg import DatasetCfg, UnitSpec
@@ -174,12 +175,14 @@ def share_hand_assets(dataset: Path, run_dir: Path) -> int:
     store.mkdir(exist_ok=True)
     saved = 0
     for f in sorted(p for p in src_dir.rglob("*") if p.is_file() and not p.name.startswith(".tmp-")):
-        shared = store / (hashlib.sha256(f.read_bytes()).hexdigest()[:32] + f.suffix)
+        digest = hashlib.sha256(f.read_bytes()).hexdigest()
+        shared = store / (digest[:32] + f.suffix)
         try:
             if not shared.exists():
                 tmp = store / f".tmp-{shared.name}"
                 tmp.unlink(missing_ok=True)
                 os.link(f, tmp)
+                record(shared, digest)  # the dataset's manifest lists it before it appears
                 os.replace(tmp, shared)
                 continue
             if os.path.samefile(f, shared):

@@ -45,7 +45,7 @@ from graspsmith.cloth.estimate.graph import (
     N_FEATURES_BY_MODE,
     NodeGraph,
 )
-from graspsmith.errors import ConfigError, DependencyMissingError
+from graspsmith.errors import ConfigError, DependencyMissingError, StoreError
 
 MODEL_FORMAT = "graspsmith.cloth_gnn"
 MODEL_FORMAT_VERSION = 1
@@ -136,6 +136,7 @@ def save_model(path: str | Path, network, cfg: GNNCfg, *, cloth_type: str, input
     torch = _torch()
     from graspsmith import __version__
     from graspsmith.data.atomic import atomic_path
+    from graspsmith.data.integrity import sha256_file, write_checksum_file
 
     if input_mode not in INPUT_MODES:
         raise ConfigError(f"input_mode must be one of {INPUT_MODES}, got {input_mode!r}")
@@ -153,22 +154,31 @@ def save_model(path: str | Path, network, cfg: GNNCfg, *, cloth_type: str, input
     }
     with atomic_path(path) as tmp:
         torch.save(blob, tmp)
+        write_checksum_file(path, sha256_file(tmp))
     return path
 
 
-def load_model(path: str | Path, cloth_type: str | None = None) -> GNNEstimator:
-    """Read a model file.
+def load_model(path: str | Path, cloth_type: str | None = None, *,
+               trust_unverified: bool = False) -> GNNEstimator:
+    """Read a model file (bytes verified first by ``verify_stored_file``; ``trust_unverified``
+    accepts one with no checksum, made by another tool).
 
     Args:
         path: the file (``cloth train --out DIR`` writes ``DIR/model.pt``).
         cloth_type: refuse a model trained for another cloth type (None: any).
     Raises:
-        ModelFileError: missing, not a model, another format version, another cloth type.
+        ModelFileError: missing, damaged, not a model, another format version, another cloth type.
     """
+    from graspsmith.data.integrity import verify_stored_file
+
     torch = _torch()
     path = Path(path)
     if not path.is_file():
         raise ModelFileError(f"{path}: no such model file")
+    try:
+        verify_stored_file(path, trust_unverified=trust_unverified)
+    except StoreError as exc:
+        raise ModelFileError(f"model refused: {exc}") from exc
     try:
         blob = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises many kinds for a foreign / damaged file

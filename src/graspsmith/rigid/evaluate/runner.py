@@ -29,8 +29,11 @@ from typing import Any
 
 import numpy as np
 
+from graspsmith.data import run_lock
 from graspsmith.data.atomic import atomic_write_bytes, atomic_write_json, prepare_run_dir
 from graspsmith.data.grasp_format import GraspSet, read_grasp_set
+from graspsmith.data.manifest import remove_file, trust_unverified, verify_file, verify_tree
+from graspsmith.data.paths import check_hand_model_paths
 from graspsmith.errors import GraspsmithError, StoreError
 from graspsmith.rigid.evaluate.evaluate_cfg import EvaluateCfg, ProtocolCfg, ServoCfg, servo_for
 from graspsmith.rigid.evaluate.trial import DIRECTIONS, GraspInput, TrialResult
@@ -41,6 +44,7 @@ log = logging.getLogger(__name__)
 REPORT_FORMAT = "graspsmith.evaluation"
 REPORT_VERSION = 1
 HAND_MODEL_FILE = "hand_model.xml"
+HAND_ASSETS_DIR = "hand_assets"
 
 ProgressFn = Callable[[int], None]
 
@@ -67,8 +71,15 @@ class RunInput:
 def load_run(path: str | os.PathLike, key: str) -> RunInput:
     """Read and check a run directory.
 
+    Every file in it is checked against its ``MANIFEST.sha256`` first
+    (:func:`graspsmith.data.manifest.verify_tree`), ``grasps.h5`` must have its sidecar, and
+    ``hand_model.xml`` may read files only from ``hand_assets/``
+    (:func:`graspsmith.data.paths.check_hand_model_paths`). ``--trust-unverified`` skips the
+    manifest and sidecar checks, never the path check.
+
     Raises:
-        StoreError: not a run directory, or its grasps or hand model are missing or damaged.
+        StoreError: not a run directory, or its grasps or hand model are missing or damaged
+            (:class:`~graspsmith.errors.IntegrityError`: a file differs from its manifest).
     """
     p = Path(path)
     if not p.is_dir():
@@ -80,7 +91,9 @@ def load_run(path: str | os.PathLike, key: str) -> RunInput:
     xml = p / HAND_MODEL_FILE
     if not xml.is_file():
         raise StoreError(f"{p}: the hand model {HAND_MODEL_FILE} is missing; the grasps cannot be replayed")
-    gs = read_grasp_set(h5)
+    verify_tree(p)
+    check_hand_model_paths(xml, HAND_ASSETS_DIR)
+    gs = read_grasp_set(h5, require_checksum=not trust_unverified())
     digest = hashlib.sha256(h5.read_bytes()).hexdigest()[:16]
     return RunInput(p, key, gs, xml, digest)
 
@@ -253,8 +266,6 @@ def evaluate_runs(run_dirs: list[str | os.PathLike], out: str | os.PathLike, cfg
     Raises:
         StoreError: a run directory is not a finished run, or its files are damaged.
     """
-    from graspsmith.rigid.evaluate.metrics import summarize
-
     cfg = cfg or EvaluateCfg()
     t0 = time.perf_counter()
     if not run_dirs:
@@ -263,13 +274,37 @@ def evaluate_runs(run_dirs: list[str | os.PathLike], out: str | os.PathLike, cfg
     fingerprint = {"evaluate": cfg.to_dict(),
                    "runs": [{"path": str(r.path.resolve()), "grasps_sha256": r.digest} for r in runs]}
     out_dir, _ = prepare_run_dir(out, fingerprint, "rigid.evaluate")
+    try:
+        return _evaluate_into(out_dir, runs, cfg, progress, progress_total, t0)
+    finally:
+        run_lock.release(out_dir)
+
+
+def _finished(path: Path) -> bool:
+    """A unit's trials file is present and matches the report's manifest (a changed or
+    damaged one is removed, and its unit computed again)."""
+    if not path.exists():
+        return False
+    try:
+        verify_file(path, required=False)
+        return True
+    except StoreError as exc:
+        log.warning("%s; its unit is computed again", exc)
+        remove_file(path)
+        return False
+
+
+def _evaluate_into(out_dir: Path, runs: list[RunInput], cfg: EvaluateCfg, progress: ProgressFn | None,
+                   progress_total: Callable[[int], None] | None, t0: float) -> EvaluationReport:
+    from graspsmith.rigid.evaluate.metrics import summarize
+
     done_marker = out_dir / "metrics.json"
     if done_marker.exists():
-        done_marker.unlink()  # recomputed below; never left behind from another state
+        remove_file(done_marker)  # recomputed below; never left behind from another state
     trials_dir = out_dir / "trials"
     trials_dir.mkdir(exist_ok=True)
     units = [(r, p) for r in runs for p in cfg.protocols]
-    todo = [(r, p) for r, p in units if not (trials_dir / f"{r.key}__{p.name}.json").exists()]
+    todo = [(r, p) for r, p in units if not _finished(trials_dir / f"{r.key}__{p.name}.json")]
     if progress_total is not None:
         progress_total(sum(r.grasps.n_grasps for r, _ in todo))
     for r, p in todo:
