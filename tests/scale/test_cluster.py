@@ -337,8 +337,8 @@ def test_a_worker_that_cannot_see_the_dataset_says_so(tmp_path, monkeypatch):
 
     import ray
 
+    from graspsmith.process import lifetime
     from graspsmith.scale import dataset as ds
-    from graspsmith.scale import lifetime
     from graspsmith.scale.dataset_cfg import DatasetCfg
 
     monkeypatch.setattr(lifetime, "die_with_parent", lambda pid: None)

@@ -1,4 +1,4 @@
-"""graspsmith.scale.die_with_parent: a worker ends when its driver is gone, however it died."""
+"""graspsmith.process.die_with_parent: a worker ends when its driver is gone, however it died."""
 
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ DRIVER = textwrap.dedent("""
 WORKER = textwrap.dedent("""
     import sys, time
     from pathlib import Path
-    from graspsmith.scale import die_with_parent
+    from graspsmith.process import die_with_parent
     die_with_parent(int(sys.argv[1]))
     out = Path(sys.argv[2])
     for i in range(6000):
@@ -41,8 +41,8 @@ def test_worker_dies_with_its_driver(tmp_path, monkeypatch, use_prctl):
     worker_code = WORKER
     if not use_prctl:  # the watchdog alone (the path on systems without prctl)
         worker_code = worker_code.replace(
-            "from graspsmith.scale import die_with_parent",
-            "from graspsmith.scale import lifetime\n"
+            "from graspsmith.process import die_with_parent",
+            "from graspsmith.process import lifetime\n"
             "lifetime._set_pdeathsig = lambda: False\n"
             "die_with_parent = lifetime.die_with_parent")
     beat = tmp_path / "beat.txt"
@@ -74,6 +74,6 @@ def test_worker_dies_with_its_driver(tmp_path, monkeypatch, use_prctl):
 
 def test_worker_started_after_its_driver_died_exits_at_once(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(SRC)}
-    code = "from graspsmith.scale import die_with_parent; die_with_parent(1); print('ran on')"
+    code = "from graspsmith.process import die_with_parent; die_with_parent(1); print('ran on')"
     r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert r.returncode == 137 and "ran on" not in r.stdout

@@ -9,6 +9,8 @@ Run directory layout (all writes atomic; a killed run resumes where it stopped):
     OUT/hand_model.xml           the reduced hand MJCF that mujoco_qpos refers to
     OUT/hand_assets/             copies of its meshes (meshdir is relative: OUT is portable)
     OUT/grasps.h5, OUT/meta.json the merged result (written last)
+    OUT/MANIFEST.sha256          SHA-256 of every file above (graspsmith.data.manifest)
+    OUT/.graspsmith.lock         the running writer's PID and host (graspsmith.data.run_lock)
 """
 
 from __future__ import annotations
@@ -417,7 +419,7 @@ _WORKER: dict = {}
 
 
 def _worker_init(cfg: SynthesisCfg, threads: int, queue, parent_pid: int) -> None:
-    from graspsmith.scale.lifetime import die_with_parent
+    from graspsmith.process.lifetime import die_with_parent
 
     die_with_parent(parent_pid)  # a killed driver leaves no worker computing or writing
     torch.set_num_threads(threads)
@@ -445,7 +447,7 @@ def _run_parallel(
 ) -> dict[int, GraspSet]:
     """Run batch jobs in ``workers`` spawned processes; forward their progress.
 
-    The workers die with this process (:func:`graspsmith.scale.die_with_parent`). Progress
+    The workers die with this process (:func:`graspsmith.process.die_with_parent`). Progress
     travels through a plain pipe (no manager process that could outlive us) written
     synchronously, so a batch's messages are all readable once its result is.
     """

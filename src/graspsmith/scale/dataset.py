@@ -24,7 +24,7 @@ driver starts a local Ray instance and, before it, a reaper process
 (:mod:`graspsmith.scale.reaper`) that SIGKILLs the instance's processes (agents included,
 which Ray itself leaves running for tens of seconds) once the driver is gone however it
 died; :func:`run_dataset` shuts the instance down on any exit it sees, and each worker
-calls :func:`graspsmith.scale.lifetime.die_with_parent` on its raylet, so once the raylet
+calls :func:`graspsmith.process.lifetime.die_with_parent` on its raylet, so once the raylet
 goes the worker stops at once, mid-step. On a cluster (``address``) the raylets outlive the
 driver; there Ray itself ends a job's (non-detached) tasks when their owner, the driver,
 disconnects. Either way a killed worker leaves at most ``.tmp-*`` files, removed on resume.
@@ -144,7 +144,7 @@ def _ray_unit(unit: UnitSpec, dataset: str, evaluation: Any | None, generated: b
 
     import ray
 
-    from graspsmith.scale.lifetime import die_with_parent
+    from graspsmith.process.lifetime import die_with_parent
 
     die_with_parent(os.getppid())  # the raylet: its death ends this worker at once
     where = {"host": socket.gethostname(), "ray_node": ray.get_runtime_context().get_node_id()}

@@ -216,10 +216,10 @@ def _worker(cfg_dict: dict, index: int, out: str, parent_pid: int | None = None)
     """Entry point of a worker process: one sample; failures go to its failure file.
 
     With ``parent_pid`` the worker dies with its driver (never simulating or writing on as
-    an orphan; :func:`graspsmith.scale.die_with_parent`).
+    an orphan; :func:`graspsmith.process.die_with_parent`).
     """
     if parent_pid is not None:
-        from graspsmith.scale.lifetime import die_with_parent
+        from graspsmith.process.lifetime import die_with_parent
 
         die_with_parent(parent_pid)
     logging.basicConfig(level=logging.WARNING)

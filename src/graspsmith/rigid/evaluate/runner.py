@@ -203,7 +203,7 @@ def _scene_for(run: Path, joint_names: tuple[str, ...], obj_spec: str, scale: fl
 def _worker_init(parent_pid: int) -> None:
     import mujoco
 
-    from graspsmith.scale.lifetime import die_with_parent
+    from graspsmith.process.lifetime import die_with_parent
 
     die_with_parent(parent_pid)
     mujoco.set_mju_user_warning(_on_mujoco_warning)  # no MUJOCO_LOG.TXT in the working directory
