@@ -2,7 +2,9 @@
 
 Each trial starts a small dataset (1 object x 1 hand, 2 grasps, --workers 1) into a fresh
 directory, SIGKILLs the driver after a random delay (Ray start-up included), waits, and
-counts the processes still alive that descend from it: every process started by the trial
+counts the processes still alive that descend from it (``alive_just_after_kill``: those
+seen right after the SIGKILL, which shows the probe sees them; ``orphans``: those left after
+``--wait`` seconds): every process started by the trial
 holds the environment variable PROBE_ID=<trial id> (inherited through Ray's raylet, agents
 and workers), read from /proc/PID/environ. Leftovers are killed after counting.
 
@@ -71,6 +73,7 @@ def main() -> int:
             proc.wait()
             finished = False
         killed_at = time.monotonic() - t0
+        at_kill = len(marked(probe_id))  # the trial's processes still there just after the kill
         time.sleep(a.wait)
         left = marked(probe_id)
         for pid, _ in left:
@@ -79,7 +82,7 @@ def main() -> int:
             except OSError:
                 pass
         results.append({"trial": i, "killed_at_s": round(killed_at, 2), "finished_before_kill": finished,
-                        "orphans": len(left), "names": [n for _, n in left]})
+                        "alive_just_after_kill": at_kill, "orphans": len(left), "names": [n for _, n in left]})
         sys.stdout.write(json.dumps(results[-1]) + "\n")
         sys.stdout.flush()
     total = sum(r["orphans"] for r in results)

@@ -65,6 +65,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         print(f"graspsmith: error: {one_line(exc)}", file=sys.stderr)
         return 2
+    finally:
+        lock = sys.modules.get("graspsmith.data.run_lock")
+        if lock is not None:  # the command's --out locks end with the command
+            lock.release_all()
 
 
 #: What an ``OSError`` means for the user, by errno.

@@ -68,7 +68,7 @@ def atomic_path(target: str | os.PathLike) -> Iterator[Path]:
             os.fsync(fh.fileno())
         root = manifest.find_root(target)
         if root is not None:  # listed before it is published: a present file is always listed
-            manifest.record(target, manifest.sha256_of(tmp_path), root)
+            manifest.record(target, manifest.sha256_file(tmp_path), root)
         os.replace(tmp_path, target)
         _fsync_dir(target.parent)
     except BaseException:

@@ -18,28 +18,18 @@ Both can be checked without graspsmith (``hashlib.sha256(open(p, "rb").read()).h
 
 from __future__ import annotations
 
-import hashlib
 import os
 import re
 from pathlib import Path
 
 from graspsmith.data import manifest
 from graspsmith.data.atomic import atomic_write_bytes
+from graspsmith.data.manifest import sha256_file
 from graspsmith.errors import IntegrityError, StoreError
 
 #: Suffix of a checksum file: ``sample_000000.h5`` -> ``sample_000000.h5.sha256``.
 CHECKSUM_SUFFIX = ".sha256"
 _HEX64 = re.compile(r"[0-9a-f]{64}")
-_BLOCK = 1 << 20
-
-
-def sha256_file(path: str | os.PathLike) -> str:
-    """Hex SHA-256 of a file's bytes (64 lower-case hex digits)."""
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        while block := fh.read(_BLOCK):
-            h.update(block)
-    return h.hexdigest()
 
 
 def is_sha256(value: object) -> bool:

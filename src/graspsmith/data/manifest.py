@@ -58,7 +58,8 @@ def trust_unverified() -> bool:
     return os.environ.get(TRUST_ENV, "") == "1"
 
 
-def sha256_of(path: str | os.PathLike) -> str:
+def sha256_file(path: str | os.PathLike) -> str:
+    """Hex SHA-256 of a file's bytes (64 lower-case hex digits)."""
     h = hashlib.sha256()
     with open(path, "rb") as fh:
         while block := fh.read(_BLOCK):
@@ -152,7 +153,7 @@ def create_manifest(root: str | os.PathLike, *, adopt: bool = False) -> None:
     """
     r = Path(root)
     with _locked(r):
-        entries = {_rel(r, p): sha256_of(p) for p in _tracked_files(r)} if adopt else {}
+        entries = {_rel(r, p): sha256_file(p) for p in _tracked_files(r)} if adopt else {}
         _write_manifest(r, entries)
 
 
@@ -245,7 +246,7 @@ def _check(root: Path, path: Path, entries: dict[str, str]) -> None:
         raise IntegrityError(f"{path} is not listed in {root / MANIFEST_NAME}: graspsmith did not "
                              "write it (pass --trust-unverified to use files made by other tools)")
     try:
-        got = sha256_of(path)
+        got = sha256_file(path)
     except OSError as exc:
         raise StoreError(f"{path} is unreadable ({exc})") from exc
     if got != want:
