@@ -429,7 +429,7 @@ def test_point_cloud_model_of_the_old_feature_set_is_refused(tiny_model, tmp_pat
     blob["input_mode"] = "pointcloud"  # as a point-cloud model written before the 11 features
     torch.save(blob, tmp_path / "old.pt")
     with pytest.raises(ModelFileError, match="retrain"):
-        load_model(tmp_path / "old.pt")
+        load_model(tmp_path / "old.pt", trust_unverified=True)  # hand-made: no checksum
     with pytest.raises(ConfigError, match="11 node features"):
         save_model(tmp_path / "x.pt", build_network(GNNCfg()), GNNCfg(), cloth_type="towel",
                    input_mode="pointcloud", graph_cfg={}, train_cfg={}, history=[])
@@ -443,7 +443,7 @@ def test_subnormal_weights_are_zeroed_on_load(tiny_model, tmp_path):
     key = next(k for k, v in blob["state_dict"].items() if v.is_floating_point() and v.numel() > 1)
     blob["state_dict"][key].view(-1)[0] = 1e-40  # subnormal in float32
     torch.save(blob, tmp_path / "sub.pt")
-    est = load_model(tmp_path / "sub.pt")
+    est = load_model(tmp_path / "sub.pt", trust_unverified=True)  # hand-made: no checksum
     w = est.network.state_dict()[key].view(-1)[0]
     assert float(w) == 0.0
     tiny = torch.finfo(torch.float32).tiny
