@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from graspsmith.errors import AssetNotFoundError, HandModelError, UnknownHandError
+from graspsmith.errors import AssetNotFoundError, ConfigError, HandModelError, UnknownHandError
 from graspsmith.hands import HandSpec, list_hands, load_hand, load_hand_spec
 from graspsmith.hands.registry import SPEC_DIR
 
@@ -28,7 +28,9 @@ def test_unknown_hand_lists_names():
 def test_packaged_specs_validate(name):
     spec = load_hand_spec(SPEC_DIR / f"{name}.yaml")
     assert isinstance(spec, HandSpec) and spec.name == name
-    assert set(spec.grasp_links("pinch")) <= set(spec.grasp_links("precision")) <= set(spec.grasp_links("power"))
+    assert set(spec.grasp_links("pinch")) <= set(spec.grasp_links("precision")) <= {k for k, _ in spec.contact_links}
+    assert spec.servo is not None and spec.dof is not None  # bundled hands state both
+    assert spec.default_grasp_type == "power"
 
 
 def _write(tmp_path: Path, data: dict, name: str = "hand.yaml") -> Path:
@@ -52,6 +54,13 @@ def _allegro_raw() -> dict:
         (lambda r: r.__setitem__("colour", "red"), "colour"),
         (lambda r: r["default_q"].__setitem__("ffj1", "bent"), "default_q.ffj1"),
         (lambda r: r.__setitem__("couplings", [{"joint": "ffj3"}]), "couplings[0]"),
+        (lambda r: r.__setitem__("servo", {"kp": 10, "torque": 2}), "servo.torque"),
+        (lambda r: r.__setitem__("servo", {"kp": 10, "force_limit": -1}), "servo.force_limit"),
+        (lambda r: r.__setitem__("servo", {"kp": "stiff"}), "servo.kp"),
+        (lambda r: r.__setitem__("grasp_types", {"tripod": "all"}), "grasp_types.tripod"),
+        (lambda r: r.__setitem__("grasp_types", {"power": "everything"}), "grasp_types.power"),
+        (lambda r: r.__setitem__("grasp_types", {}), "grasp_types"),
+        (lambda r: r.__setitem__("dof", "sixteen"), "dof"),
     ],
 )
 def test_broken_yaml_names_file_and_field(tmp_path, edit, field):
@@ -116,8 +125,10 @@ def test_user_mjcf_by_relative_path(tmp_path):
     assert hand.n_candidates == 16
     # no user couplings: the two outer knuckles stay independent here (2 DoF)
     assert hand.n_dof == 2
-    with pytest.raises(HandModelError, match="precision"):
-        hand.candidate_mask("precision")
+    # no grasp_types: power only (every contact link); other types are refused
+    assert hand.spec.supported_grasp_types == ("power",) and hand.grasp_mask("power").candidates.all()
+    with pytest.raises(ConfigError, match="does not support 'precision'"):
+        hand.grasp_mask("precision")
 
 
 def test_dorsal_cutoff_null_keeps_all_sides(tmp_path):
@@ -133,3 +144,33 @@ def test_dorsal_cutoff_null_keeps_all_sides(tmp_path):
     raw["dorsal_cutoff"] = 3
     with pytest.raises(HandModelError, match="dorsal_cutoff"):
         load_hand_spec(_write(tmp_path, raw, "bad_cutoff.yaml"))
+
+
+def test_servo_of_the_spec_or_the_default_with_a_warning(tmp_path, caplog):
+    from graspsmith.rigid.evaluate.evaluate_cfg import ServoCfg, servo_for
+
+    allegro = load_hand_spec(ALLEGRO_YAML)
+    assert servo_for(allegro) == ServoCfg(kp=10.0, kv=0.1, force_limit=1.6)  # as before the move
+    raw = _allegro_raw()
+    del raw["servo"]
+    bare = load_hand_spec(_write(tmp_path, raw))
+    assert servo_for(bare) == ServoCfg()
+    assert "states no servo limits" in caplog.text and str(bare.yaml_path) in caplog.text
+
+
+def test_stated_dof_is_checked_when_built(tmp_path):
+    raw = _allegro_raw()
+    raw["dof"] = 15
+    p = _write(tmp_path, raw, "allegro_dof.yaml")
+    with pytest.raises(HandModelError, match="field 'dof': the spec states 15, the built hand has 16"):
+        load_hand(p)
+
+
+def test_unsupported_and_unknown_grasp_types_are_one_error_type():
+    spec = load_hand_spec(SPEC_DIR / "robotiq_2f85.yaml")
+    assert spec.supported_grasp_types == ("precision", "pinch") and spec.default_grasp_type == "precision"
+    with pytest.raises(ConfigError, match="does not support 'power'"):
+        spec.check_grasp_type("power")
+    with pytest.raises(ConfigError, match="did you mean 'pinch'"):
+        spec.check_grasp_type("pintch")
+    assert load_hand_spec(ALLEGRO_YAML).default_grasp_type == "power"

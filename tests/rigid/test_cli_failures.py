@@ -37,7 +37,7 @@ def test_out_under_a_file_is_one_line(tmp_path, capsys):
     (tmp_path / "afile").write_text("x")
     assert _generate(tmp_path / "afile" / "run") == 2
     line = _one_line(capsys)
-    assert "afile" in line and "not a directory" in line
+    assert "afile" in line and "is a file" in line
 
 
 @pytest.mark.parametrize(("code", "words"), [(errno.ENOSPC, "disk is full"), (errno.EROFS, "read-only")])

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from graspsmith.data.grasp_format import read_grasp_set
+from graspsmith.data.grasp_io import read_grasp_set
 from graspsmith.data.manifest import MANIFEST_NAME, TRUST_ENV, read_manifest, verify_tree
 from graspsmith.errors import IntegrityError, StoreError
 from graspsmith.rigid.evaluate.runner import load_run

@@ -121,7 +121,7 @@ def run_unit(unit: UnitSpec, dataset: str, evaluation: Any | None, threads: int 
     run_dir = Path(dataset) / UNITS_DIR / unit.key
     try:
         if generated:
-            from graspsmith.data.grasp_format import read_grasp_set
+            from graspsmith.data.grasp_io import read_grasp_set
 
             n_grasps = read_grasp_set(run_dir / "grasps.h5", require_checksum=True).n_grasps
         else:
@@ -198,6 +198,21 @@ def share_hand_assets(dataset: Path, run_dir: Path) -> int:
     return saved
 
 
+def check_hands(cfg: DatasetCfg) -> None:
+    """Every hand of ``cfg`` exists and its spec supports every grasp type (before any unit).
+
+    Raises:
+        UnknownHandError, HandModelError: a hand that is not registered or has an invalid
+            spec. ConfigError: a grasp type the hand's spec does not list.
+    """
+    from graspsmith.hands.registry import hand_spec
+
+    for hand in cfg.hands:
+        spec = hand_spec(hand)
+        for gt in cfg.grasp_types:
+            spec.check_grasp_type(gt)
+
+
 def open_or_create(out: str | os.PathLike, cfg: DatasetCfg) -> tuple[Path, Catalog]:
     """Create ``out`` (or re-open it for the same ``cfg``) and plan its units in the catalog.
 
@@ -238,6 +253,7 @@ def run_dataset(cfg: DatasetCfg, out: str | os.PathLike, *, workers: int | None 
     if max_retries < 0:
         raise ConfigError(f"max_retries must be >= 0, got {max_retries}")
     t0 = time.perf_counter()
+    check_hands(cfg)
     path, cat = open_or_create(out, cfg)
     with cat:
         specs = {u.key: u for u in cfg.units()}
@@ -313,5 +329,5 @@ def dataset_summary(out: str | os.PathLike) -> CatalogSummary:
         return cat.summary()
 
 
-__all__ = ["DEFAULT_MAX_RETRIES", "SHARED_ASSETS_DIR", "DatasetResult", "dataset_summary",
+__all__ = ["DEFAULT_MAX_RETRIES", "SHARED_ASSETS_DIR", "DatasetResult", "check_hands", "dataset_summary",
            "open_or_create", "run_dataset", "run_unit", "share_hand_assets"]

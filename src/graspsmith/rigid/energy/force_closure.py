@@ -29,18 +29,20 @@ from dataclasses import dataclass
 
 import torch
 
-from graspsmith.backend import Backend, use_compiled
+from graspsmith.backend import Backend, dispatch
 from graspsmith.errors import ShapeError
+from graspsmith.ops.registry import Op, register_op
 from graspsmith.rigid.energy.force_closure_cfg import ForceClosureCfg
 from graspsmith.rigid.energy.force_closure_kernels import cone_wrench_matrix
 from graspsmith.rigid.energy.qp import solve_box_lsq
+from graspsmith.tolerances import tol
 
 #: Below this norm a normal is treated as missing (the sample is flagged) [-].
-MIN_NORMAL_NORM = 1e-12
+MIN_NORMAL_NORM = tol.zero_length
 #: Within this distance of n = −z, Frisvad's frame switches to its limit value [-].
-FRAME_POLE_EPS = 1e-12
+FRAME_POLE_EPS = tol.zero_length
 #: Below this (relative) tangential length a tangent reference is ignored for that contact.
-REFERENCE_TANGENT_EPS = 1e-6
+REFERENCE_TANGENT_EPS = tol.reference_parallel
 
 
 @dataclass(frozen=True)
@@ -111,7 +113,7 @@ def tangent_frame_from_reference(normals: torch.Tensor, reference: torch.Tensor)
     """
     proj = reference - (reference * normals).sum(-1, keepdim=True) * normals
     norm = proj.norm(dim=-1, keepdim=True)
-    good = norm > REFERENCE_TANGENT_EPS * reference.norm(dim=-1, keepdim=True).clamp_min(1e-30)
+    good = norm > REFERENCE_TANGENT_EPS * reference.norm(dim=-1, keepdim=True).clamp_min(tol.div_guard_f32)
     t1 = proj / torch.where(good, norm, torch.ones_like(norm))
     t2 = torch.linalg.cross(normals, t1)
     t = torch.stack([t1, t2], -2)
@@ -266,16 +268,11 @@ def force_closure_energy(
     zeros = p.new_zeros(B)
     if cfg.variant == "graspqp":
         ref = None if tangent_reference is None else tangent_reference.to(torch.float64)
-        W = None
-        if ref is not None and use_compiled(backend, p.device):  # one compiled pass each way
-            W = cone_wrench_matrix(n, p - c[:, None, :], ref, cfg.mu, cfg.n_cone_edges,
-                                   cfg.divide_edges_by_k, cfg.torque_scale, REFERENCE_TANGENT_EPS)
-        if W is None:
-            W = _wrenches(
-                friction_cone_edges(n, cfg.mu, cfg.n_cone_edges, cfg.divide_edges_by_k, ref),
-                p - c[:, None, :],
-                cfg.torque_scale,
-            )
+        wrenches = CONE_WRENCH.reference  # the kernel needs the references
+        if ref is not None:
+            wrenches = dispatch(CONE_WRENCH, backend, p.device)  # one compiled pass each way
+        W = wrenches(n, p - c[:, None, :], ref, cfg.mu, cfg.n_cone_edges, cfg.divide_edges_by_k,
+                     cfg.torque_scale, REFERENCE_TANGENT_EPS)
         res = solve_box_lsq(
             W, cfg.lower, cfg.upper, tol_rel=cfg.tol_rel, tol_abs=cfg.tol_abs, max_iter=cfg.max_iter,
             backend=backend,
@@ -332,7 +329,7 @@ def fibonacci_sphere(n: int, dtype: torch.dtype = torch.float64, device=None) ->
 
 
 def _unit(v: torch.Tensor) -> torch.Tensor:
-    return v / v.norm(dim=-1, keepdim=True).clamp_min(1e-12)
+    return v / v.norm(dim=-1, keepdim=True).clamp_min(tol.zero_length)
 
 
 def _tdg_metric(arm: torch.Tensor, n: torch.Tensor, cfg: ForceClosureCfg):
@@ -372,7 +369,7 @@ def _tdg_metric(arm: torch.Tensor, n: torch.Tensor, cfg: ForceClosureCfg):
     pn = perp.norm(dim=-1, keepdim=True)
     rim = e0 + mu * _unit(perp)
     inside = e0 + perp / cn.clamp_min(math.cos(half_angle) / 2)
-    shrink = pn / (pn - 2 * mu * cn.clamp(max=0)).clamp_min(1e-12)
+    shrink = pn / (pn - 2 * mu * cn.clamp(max=0)).clamp_min(tol.zero_length)
     q = torch.where(r1, inside, torch.where(r3, shrink * rim, rim))  # (B, P, C, 3)
     w = torch.einsum("bcka,bpca->bpck", G, q)  # (B, P, C, 6)
     if cfg.tdg_density:
@@ -386,7 +383,34 @@ def _tdg_metric(arm: torch.Tensor, n: torch.Tensor, cfg: ForceClosureCfg):
     return (1.0 - cos_wu).mean(-1), sigma
 
 
+def _cone_wrench_torch(normals, arms, reference, mu, n_edges, divide_by_k, torque_scale,
+                       reference_eps):
+    """(B, 6, C·K) ``graspqp`` wrench matrix in torch (any device; ``reference`` may be None:
+    the fixed tangent frame). ``reference_eps`` is that of :func:`friction_cone_edges`."""
+    return _wrenches(friction_cone_edges(normals, mu, n_edges, divide_by_k, reference), arms,
+                     torque_scale)
+
+
+def _cone_wrench_compiled(normals, arms, reference, mu, n_edges, divide_by_k, torque_scale,
+                          reference_eps):
+    """(B, 6, C·K) by the compiled kernel (CPU), or by torch where the kernel declines (a
+    reference within ``reference_eps`` of parallel to its normal: the torch fallback frame)."""
+    W = cone_wrench_matrix(normals, arms, reference, mu, n_edges, divide_by_k, torque_scale,
+                           reference_eps)
+    if W is None:
+        return _cone_wrench_torch(normals, arms, reference, mu, n_edges, divide_by_k,
+                                  torque_scale, reference_eps)
+    return W
+
+
+CONE_WRENCH = register_op(Op(
+    "force_closure.cone_wrench", compiled=_cone_wrench_compiled, reference=_cone_wrench_torch,
+    doc="(unit normals, arms p - c [m], tangent references: (B, C, 3) float64; mu, K, divide "
+        "by K, torque scale, reference eps) -> (B, 6, C·K) wrench matrix, differentiable",
+))
+
 __all__ = [
+    "CONE_WRENCH",
     "ForceClosureResult",
     "fibonacci_sphere",
     "force_closure_energy",
