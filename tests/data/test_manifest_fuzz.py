@@ -53,8 +53,8 @@ def model_dir(tmp_path_factory):
 
 
 def test_model_flips_are_all_refused(model_dir):
-    from graspsmith.cloth.estimate.exceptions import ModelFileError
     from graspsmith.cloth.estimate.gnn import load_model
+    from graspsmith.errors import ModelFileError
 
     model = model_dir / "model.pt"
     assert set(read_manifest(model_dir)) == {"run.json", "model.pt", "model.pt.sha256"}
@@ -66,8 +66,8 @@ def test_model_flips_are_all_refused(model_dir):
 
 
 def test_lone_model_needs_its_checksum_or_trust(model_dir, tmp_path, monkeypatch):
-    from graspsmith.cloth.estimate.exceptions import ModelFileError
     from graspsmith.cloth.estimate.gnn import load_model
+    from graspsmith.errors import ModelFileError
 
     lone = tmp_path / "model.pt"
     lone.write_bytes((model_dir / "model.pt").read_bytes())
