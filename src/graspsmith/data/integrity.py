@@ -18,27 +18,18 @@ Both can be checked without graspsmith (``hashlib.sha256(open(p, "rb").read()).h
 
 from __future__ import annotations
 
-import hashlib
 import os
 import re
 from pathlib import Path
 
+from graspsmith.data import manifest
 from graspsmith.data.atomic import atomic_write_bytes
+from graspsmith.data.manifest import sha256_file
 from graspsmith.errors import IntegrityError, StoreError
 
 #: Suffix of a checksum file: ``sample_000000.h5`` -> ``sample_000000.h5.sha256``.
 CHECKSUM_SUFFIX = ".sha256"
 _HEX64 = re.compile(r"[0-9a-f]{64}")
-_BLOCK = 1 << 20
-
-
-def sha256_file(path: str | os.PathLike) -> str:
-    """Hex SHA-256 of a file's bytes (64 lower-case hex digits)."""
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        while block := fh.read(_BLOCK):
-            h.update(block)
-    return h.hexdigest()
 
 
 def is_sha256(value: object) -> bool:
@@ -130,6 +121,25 @@ def verify_checksum_file(path: str | os.PathLike, *, required: bool) -> bool:
     return True
 
 
+def verify_stored_file(path: str | os.PathLike, *, trust_unverified: bool = False) -> None:
+    """Refuse ``path`` unless its bytes are verified: by the manifest of its graspsmith
+    directory, by its ``<path>.sha256`` checksum file, or both where both exist.
+
+    Args:
+        path: the file.
+        trust_unverified: accept a file with neither (``--trust-unverified`` does the same).
+    Raises:
+        IntegrityError: a mismatch, or nothing to verify it against.
+    """
+    if trust_unverified or manifest.trust_unverified():
+        return
+    verified = manifest.verify_file(path, required=False)
+    if not verify_checksum_file(path, required=False) and not verified:
+        raise IntegrityError(f"{path} has no checksum file {checksum_path(path).name} and is in no "
+                             f"graspsmith directory with a {manifest.MANIFEST_NAME}, so it cannot be "
+                             "verified (pass --trust-unverified to use a file made by another tool)")
+
+
 __all__ = [
     "CHECKSUM_SUFFIX",
     "checksum_path",
@@ -138,5 +148,6 @@ __all__ = [
     "sha256_file",
     "verify_checksum_file",
     "verify_sha256",
+    "verify_stored_file",
     "write_checksum_file",
 ]

@@ -24,7 +24,7 @@ driver starts a local Ray instance and, before it, a reaper process
 (:mod:`graspsmith.scale.reaper`) that SIGKILLs the instance's processes (agents included,
 which Ray itself leaves running for tens of seconds) once the driver is gone however it
 died; :func:`run_dataset` shuts the instance down on any exit it sees, and each worker
-calls :func:`graspsmith.scale.lifetime.die_with_parent` on its raylet, so once the raylet
+calls :func:`graspsmith.process.lifetime.die_with_parent` on its raylet, so once the raylet
 goes the worker stops at once, mid-step. On a cluster (``address``) the raylets outlive the
 driver; there Ray itself ends a job's (non-detached) tasks when their owner, the driver,
 disconnects. Either way a killed worker leaves at most ``.tmp-*`` files, removed on resume.
@@ -49,6 +49,7 @@ from typing import Any
 from graspsmith.data.atomic import prepare_run_dir
 from graspsmith.data.catalog import UNITS_DIR, Catalog, CatalogSummary
 from graspsmith.data.dataset import EVALUATIONS_DIR
+from graspsmith.data.manifest import record
 from graspsmith.errors import ConfigError, GraspsmithError
 from graspsmith.scale.cluster import join_cluster
 from graspsmith.scale.dataset_cfg import DatasetCfg, UnitSpec
@@ -143,7 +144,7 @@ def _ray_unit(unit: UnitSpec, dataset: str, evaluation: Any | None, generated: b
 
     import ray
 
-    from graspsmith.scale.lifetime import die_with_parent
+    from graspsmith.process.lifetime import die_with_parent
 
     die_with_parent(os.getppid())  # the raylet: its death ends this worker at once
     where = {"host": socket.gethostname(), "ray_node": ray.get_runtime_context().get_node_id()}
@@ -174,12 +175,14 @@ def share_hand_assets(dataset: Path, run_dir: Path) -> int:
     store.mkdir(exist_ok=True)
     saved = 0
     for f in sorted(p for p in src_dir.rglob("*") if p.is_file() and not p.name.startswith(".tmp-")):
-        shared = store / (hashlib.sha256(f.read_bytes()).hexdigest()[:32] + f.suffix)
+        digest = hashlib.sha256(f.read_bytes()).hexdigest()
+        shared = store / (digest[:32] + f.suffix)
         try:
             if not shared.exists():
                 tmp = store / f".tmp-{shared.name}"
                 tmp.unlink(missing_ok=True)
                 os.link(f, tmp)
+                record(shared, digest)  # the dataset's manifest lists it before it appears
                 os.replace(tmp, shared)
                 continue
             if os.path.samefile(f, shared):

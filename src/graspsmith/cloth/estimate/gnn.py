@@ -45,7 +45,7 @@ from graspsmith.cloth.estimate.graph import (
 )
 from graspsmith.cloth.estimate.pairing import ADJACENT_GEODESIC, ADJACENT_SIGMA, adjacent_pair
 from graspsmith.cloth.evaluate.grasp import SECOND_LAYER_DISTANCE
-from graspsmith.errors import ConfigError, DependencyMissingError, ModelFileError
+from graspsmith.errors import ConfigError, DependencyMissingError, ModelFileError, StoreError
 
 MODEL_FORMAT = "graspsmith.cloth_gnn"
 MODEL_FORMAT_VERSION = 1
@@ -136,6 +136,7 @@ def save_model(path: str | Path, network, cfg: GNNCfg, *, cloth_type: str, input
     torch = _torch()
     from graspsmith import __version__
     from graspsmith.data.atomic import atomic_path
+    from graspsmith.data.integrity import sha256_file, write_checksum_file
 
     if input_mode not in INPUT_MODES:
         raise ConfigError(f"input_mode must be one of {INPUT_MODES}, got {input_mode!r}")
@@ -153,22 +154,36 @@ def save_model(path: str | Path, network, cfg: GNNCfg, *, cloth_type: str, input
     }
     with atomic_path(path) as tmp:
         torch.save(blob, tmp)
+        write_checksum_file(path, sha256_file(tmp))
     return path
 
 
-def load_model(path: str | Path, cloth_type: str | None = None) -> GNNEstimator:
-    """Read a model file.
+def load_model(path: str | Path, cloth_type: str | None = None, *,
+               trust_unverified: bool = False) -> GNNEstimator:
+    """Read a model file (bytes verified first by ``verify_stored_file``; ``trust_unverified``
+    accepts one with no checksum, made by another tool).
 
     Args:
         path: the file (``cloth train --out DIR`` writes ``DIR/model.pt``).
         cloth_type: refuse a model trained for another cloth type (None: any).
     Raises:
-        ModelFileError: missing, not a model, another format version, another cloth type.
+        ModelFileError: missing, damaged, not a model, another format version, another cloth type.
     """
+    from graspsmith.data.integrity import verify_stored_file
+
     torch = _torch()
     path = Path(path)
     if not path.is_file():
         raise ModelFileError(f"{path}: no such model file")
+    try:
+        from graspsmith.cloth.estimate.shipped import card_path, check_card, read_card
+
+        if card_path(path).is_file():  # a shipped model: its card holds the SHA-256
+            check_card(path, read_card(path))
+        else:
+            verify_stored_file(path, trust_unverified=trust_unverified)
+    except StoreError as exc:
+        raise ModelFileError(f"model refused: {exc}") from exc
     try:
         blob = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises many kinds for a foreign / damaged file
