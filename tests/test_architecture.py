@@ -21,7 +21,7 @@ MAX_LINES = 550
 #: ``graspsmith`` (``"graspsmith"`` is the package's own ``__init__``); a new top-level
 #: module or package must be given a layer here.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("graspsmith", "errors", "validation", "tolerances", "tensor_cfg", "ops", "backend", "stats",
+    ("graspsmith", "errors", "validation", "tolerances", "tensor_cfg", "ops", "backend", "stats", "process",
      "grasp_types"),
     ("geometry",),
     ("objects",),

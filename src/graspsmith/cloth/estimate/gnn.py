@@ -43,12 +43,17 @@ from graspsmith.cloth.estimate.graph import (
     N_FEATURES_BY_MODE,
     NodeGraph,
 )
+from graspsmith.cloth.estimate.model_card import (
+    MODEL_FORMAT_VERSION,
+    card_path,
+    check_card,
+    read_card,
+)
 from graspsmith.cloth.estimate.pairing import ADJACENT_GEODESIC, ADJACENT_SIGMA, adjacent_pair
 from graspsmith.cloth.evaluate.grasp import SECOND_LAYER_DISTANCE
 from graspsmith.errors import ConfigError, DependencyMissingError, ModelFileError, StoreError
 
 MODEL_FORMAT = "graspsmith.cloth_gnn"
-MODEL_FORMAT_VERSION = 1
 
 
 def _torch():
@@ -176,8 +181,6 @@ def load_model(path: str | Path, cloth_type: str | None = None, *,
     if not path.is_file():
         raise ModelFileError(f"{path}: no such model file")
     try:
-        from graspsmith.cloth.estimate.shipped import card_path, check_card, read_card
-
         if card_path(path).is_file():  # a shipped model: its card holds the SHA-256
             check_card(path, read_card(path))
         else:

@@ -3,7 +3,7 @@
 Files (``graspsmith/cloth/models/``)::
 
     <cloth_type>_<input_mode>.pt          the model (:func:`~.gnn.save_model`)
-    <cloth_type>_<input_mode>.card.json   its card (:data:`CARD_FORMAT`)
+    <cloth_type>_<input_mode>.card.json   its card (:data:`~.model_card.CARD_FORMAT`)
 
 A card holds: the model file name and its SHA-256 and size, the cloth type and input mode,
 the model format version, the graspsmith version that trained it, the commands that made
@@ -20,11 +20,17 @@ import json
 from pathlib import Path
 
 from graspsmith.cloth.estimate.graph import INPUT_MODES
+from graspsmith.cloth.estimate.model_card import (
+    CARD_FORMAT,
+    CARD_VERSION,
+    MODEL_FORMAT_VERSION,
+    card_path,
+    check_card,
+    read_card,
+)
 from graspsmith.errors import ModelFileError
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
-CARD_FORMAT = "graspsmith.cloth_model_card"
-CARD_VERSION = 1
 #: The input a shipped model is chosen by when none is named: what a robot sees.
 DEFAULT_INPUT = "pointcloud"
 
@@ -34,56 +40,12 @@ def shipped_name(cloth_type: str, input_mode: str) -> str:
     return f"{cloth_type}_{input_mode}"
 
 
-def card_path(model: str | Path) -> Path:
-    """The card beside a model file (``x.pt`` -> ``x.card.json``)."""
-    p = Path(model)
-    return p.with_name(p.name[: -len(p.suffix)] + ".card.json") if p.suffix else p.with_name(p.name + ".card.json")
-
-
 def make_command(cloth_type: str, input_mode: str) -> str:
     """The commands that make a model of this kind (the recipe of the shipped ones)."""
     epochs = 80 if input_mode == "mesh" else 50
     return (f"graspsmith cloth simulate --cloth {cloth_type} --num 520 --seed 200 --out "
             f"data_{cloth_type} && graspsmith cloth train --data data_{cloth_type} --input "
             f"{input_mode} --epochs {epochs} --val-fraction 0.1 --out models_{cloth_type}_{input_mode}")
-
-
-def read_card(model: str | Path) -> dict:
-    """The card of a model file.
-
-    Raises:
-        ModelFileError: no card, not a card, or a card of another card version.
-    """
-    p = card_path(model)
-    try:
-        card = json.loads(p.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        raise ModelFileError(f"{p}: no readable model card ({type(exc).__name__})") from exc
-    if not isinstance(card, dict) or card.get("card_format") != CARD_FORMAT:
-        raise ModelFileError(f"{p}: not a graspsmith model card")
-    if card.get("card_version") != CARD_VERSION:
-        raise ModelFileError(f"{p}: model card version {card.get('card_version')!r}, this "
-                             f"graspsmith reads version {CARD_VERSION}")
-    return card
-
-
-def check_card(model: str | Path, card: dict) -> None:
-    """Refuse a model whose card does not describe it (one line).
-
-    Raises:
-        ModelFileError: the file's SHA-256 or the format version differs from the card's.
-    """
-    from graspsmith.cloth.estimate.gnn import MODEL_FORMAT_VERSION
-    from graspsmith.data.integrity import sha256_file
-
-    p = Path(model)
-    if card.get("format_version") != MODEL_FORMAT_VERSION:
-        raise ModelFileError(f"{p}: shipped model has format version {card.get('format_version')!r}, "
-                             f"this graspsmith reads version {MODEL_FORMAT_VERSION}")
-    digest = sha256_file(p)
-    if digest != card.get("sha256"):
-        raise ModelFileError(f"{p}: SHA-256 {digest[:12]}... does not match its card "
-                             f"({str(card.get('sha256'))[:12]}...): damaged or replaced")
 
 
 def data_fingerprint(data: str | Path, files: list | None = None) -> dict:
@@ -122,7 +84,7 @@ def write_card(model: str | Path, train_dir: str | Path, data: str | Path, *,
         "card_format": CARD_FORMAT, "card_version": CARD_VERSION,
         "model_file": p.name, "sha256": sha256_file(p), "bytes": p.stat().st_size,
         "cloth_type": est.cloth_type, "input_mode": est.input_mode,
-        "format_version": est.meta.get("format_version", _format_version()),
+        "format_version": est.meta.get("format_version", MODEL_FORMAT_VERSION),
         "graspsmith_version": est.meta.get("graspsmith_version", __version__),
         "data_command": data_command, "train_command": train_command,
         "data": data_fingerprint(data, [x[0] for x in info["split"]["train"] + info["split"]["val"]]),
@@ -135,12 +97,6 @@ def write_card(model: str | Path, train_dir: str | Path, data: str | Path, *,
     out = card_path(p)
     atomic_write_json(out, card)
     return out
-
-
-def _format_version() -> int:
-    from graspsmith.cloth.estimate.gnn import MODEL_FORMAT_VERSION
-
-    return MODEL_FORMAT_VERSION
 
 
 def shipped_model(cloth_type: str, input_mode: str = DEFAULT_INPUT,
