@@ -128,3 +128,14 @@ def test_manifest_rules(tmp_path, monkeypatch):
         verify_file(tmp_path / "elsewhere.bin")
     monkeypatch.setenv(TRUST_ENV, "1")
     verify_tree(out)  # --trust-unverified skips the checks
+
+
+def test_a_tree_given_by_a_relative_path_verifies(tmp_path, monkeypatch):
+    """`rigid evaluate runs/x` passes a path relative to the working directory."""
+    out, _ = prepare_run_dir(tmp_path / "runs" / "x", {"k": 5}, "test.relative")
+    atomic_write_bytes(out / "grasps.bin", b"1")
+    monkeypatch.chdir(tmp_path)
+    verify_tree(Path("runs") / "x")
+    (out / "grasps.bin").write_bytes(b"2")
+    with pytest.raises(IntegrityError, match="grasps.bin is damaged"):
+        verify_tree(Path("runs") / "x")

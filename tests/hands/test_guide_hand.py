@@ -83,6 +83,11 @@ def test_a_changed_stored_spec_is_refused_in_one_line(runs, tmp_path, capsys):
     spec = run / "hand_spec.yaml"
     spec.write_text(spec.read_text().replace("force_limit: 0.3", "force_limit: 3.0"))
     assert main(["rigid", "evaluate", str(run), "--out", str(tmp_path / "r"), *EVAL]) == 2
+    err = capsys.readouterr().err.strip().splitlines()  # the run's manifest refuses it first
+    assert len(err) == 1 and "hand_spec.yaml is damaged" in err[0]
+    # past the manifest (files made by other tools), the spec's hash in run.json still refuses it
+    assert main(["--trust-unverified", "rigid", "evaluate", str(run), "--out", str(tmp_path / "r2"),
+                 *EVAL]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "hand_spec.yaml does not match the SHA-256" in err[0]
 

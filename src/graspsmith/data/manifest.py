@@ -83,7 +83,8 @@ def find_root(path: str | os.PathLike) -> Path | None:
 
 
 def _rel(root: Path, path: str | os.PathLike) -> str:
-    return Path(os.path.abspath(path)).relative_to(root).as_posix()
+    """``path`` relative to ``root`` (either may be relative to the working directory)."""
+    return Path(os.path.abspath(path)).relative_to(os.path.abspath(root)).as_posix()
 
 
 def read_manifest(root: str | os.PathLike) -> dict[str, str]:

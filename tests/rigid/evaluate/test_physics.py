@@ -175,4 +175,4 @@ def test_replay_example_places_the_hand_like_graspsmith(tmp_path):
                                  torch.tensor(gs.joint_values[1:2], dtype=torch.float32))
     for i, name in enumerate(hand.link_names):
         np.testing.assert_allclose(doc["bodies"][name], fk.link_pos[0, i].double().numpy(), atol=2e-5)
-    assert doc["object_mesh"] and doc["hand_object_contacts"] >= 0
+    assert doc["object_collides_as"] == "convex hull of its mesh" and doc["placed_contacts"] >= 0
