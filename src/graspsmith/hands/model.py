@@ -229,6 +229,24 @@ class HandModel:
         """Link index -> sampled convex geometry (numpy, link frame)."""
         return self._link_geometry
 
+    # ------------------------------------------------------------------ joint limits
+    def clamp(self, q: torch.Tensor) -> torch.Tensor:
+        """``q`` projected onto the joint box ``[lower, upper]``.
+
+        Args:
+            q: (..., D) independent joint values [rad or m], any dtype/device.
+        Returns:
+            (..., D) the nearest values within the limits (same dtype/device as ``q``).
+        """
+        lo, hi = self.lower.to(q), self.upper.to(q)
+        return torch.minimum(torch.maximum(q, lo), hi)
+
+    def limit_violation(self, q: torch.Tensor) -> torch.Tensor:
+        """(...,) how far each configuration ``q`` (..., D) lies outside the joint limits
+        [rad or m]: the largest excess over ``lower``/``upper`` of its joints, 0 inside."""
+        lo, hi = self.lower.to(q), self.upper.to(q)
+        return torch.maximum(lo - q, q - hi).clamp_min(0.0).amax(-1)
+
     # ------------------------------------------------------------------ kinematics
     def _check_q(self, q: torch.Tensor) -> None:
         if q.ndim != 2 or q.shape[1] != self.n_dof:

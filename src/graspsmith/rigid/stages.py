@@ -101,10 +101,9 @@ def grasp_stages(hand, translation: torch.Tensor, rotation: torch.Tensor, q: tor
     n = contact_normals.detach().double().reshape(N, -1, 1)  # (N, 3C, 1)
     A = Jf.transpose(1, 2) @ Jf + STAGE_DAMPING * torch.eye(D, dtype=torch.float64)
     step = torch.linalg.solve(A, Jf.transpose(1, 2) @ n).squeeze(-1)  # dq for s = +1 m
-    lo, hi = hand.lower.double(), hand.upper.double()
     qd = q.detach().double()
-    squeeze = torch.minimum(torch.maximum(qd - cfg.squeeze_depth * step, lo), hi)
-    pre = torch.minimum(torch.maximum(qd + cfg.pregrasp_distance * step, lo), hi)
+    squeeze = hand.clamp(qd - cfg.squeeze_depth * step)
+    pre = hand.clamp(qd + cfg.pregrasp_distance * step)
     return GraspStages(pre.to(q.dtype), q.detach(), squeeze.to(q.dtype))
 
 

@@ -35,7 +35,7 @@ from graspsmith.data.integrity import (
     verify_checksum_file,
     write_checksum_file,
 )
-from graspsmith.errors import ConfigError, StoreError
+from graspsmith.errors import ConfigError, GraspsmithError, StoreError
 from graspsmith.geometry.rotations import matrix_to_quat
 from graspsmith.rigid.energy.total import GraspEnergy
 from graspsmith.rigid.optimize.init import GraspInitializer
@@ -117,6 +117,7 @@ class GraspSynthesizer:
             batch_size=batch_size,
             cfg=self.cfg.mala,
             generator=gen,
+            joint_limits=(self.hand.lower, self.hand.upper),
         )
 
     def run_batch(
@@ -167,6 +168,12 @@ class GraspSynthesizer:
         src = dict(hand.source)
         stages = grasp_stages(hand, pose.translation, pose.rotation, q, sampler.idx,
                               terms.contact_normals, self.frozen_q, cfg.stages)
+        for stage, qs in (("grasp", q), ("pregrasp", stages.pregrasp), ("squeeze", stages.squeeze)):
+            over = hand.limit_violation(qs)
+            if bool((over > 0).any()):  # the sampler and refinement project, so this is a bug
+                i = int(over.argmax())
+                raise GraspsmithError(f"{hand.name}: {stage} joints of grasp {first_id + i} lie "
+                                      f"{float(over[i]):.4g} outside the joint limits; not written")
         return GraspSet(
             hand_name=hand.name,
             hand_model_file=hand_model_file or str(hand.model_path),

@@ -33,7 +33,7 @@ def setup():
     # few object samples, as sparse as the default energy's on a large object
     energy = GraspEnergy(hand, obj, GraspEnergyCfg(n_object_points=150))
     gauge = PenetrationGauge(hand, obj, n_object_samples=6000)
-    init = GraspInitializer(hand, obj, "power", 4)
+    init = GraspInitializer(hand, obj, hand.grasp_mask("power"), 4)
     pose, idx = init.sample(3, torch.Generator().manual_seed(0))
     pose = HandPose(pose.translation * 0.6, pose.rot6d, pose.q)  # pushed into the box
     return hand, obj, energy, gauge, pose, idx

@@ -115,7 +115,7 @@ class GraspInitializer:
     def _sample_joints(self, n: int, generator: torch.Generator) -> torch.Tensor:
         h, kw = self.hand, self.kw
         lo, hi = h.lower, h.upper
-        mu = h.default_q.clamp(lo, hi)
+        mu = h.clamp(h.default_q)
         sigma = self.cfg.jitter * (hi - lo)
         # Truncated normal by rejection-free inverse CDF.
         normal = torch.distributions.Normal(torch.zeros((), **kw), torch.ones((), **kw))
@@ -124,7 +124,7 @@ class GraspInitializer:
         b = normal.cdf((hi - mu) / safe)
         u = torch.rand(n, len(mu), generator=generator, **kw)
         z = normal.icdf((a + u * (b - a)).clamp(1e-7, 1 - 1e-7))
-        q = torch.where(sigma > 0, mu + safe * z, mu.expand(n, -1)).clamp(lo, hi)
+        q = h.clamp(torch.where(sigma > 0, mu + safe * z, mu.expand(n, -1)))
         return torch.where(self.frozen, h.open_q.expand(n, -1), q)
 
 

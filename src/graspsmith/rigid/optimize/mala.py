@@ -4,8 +4,10 @@ Each step (for every sample i of the batch):
 
 1. step size ``s_i = s0 * decay ** (k_i // stepsize_period)``, RMSProp normalisation by a
    running mean of the batch's squared gradients;
-2. proposal ``x' = x - s_i * g_i / (sqrt(v) + 1e-6)`` (frozen joints keep their value),
-   each contact index resampled with probability ``switch_probability``;
+2. proposal ``x' = x - s_i * g_i / (sqrt(v) + 1e-6)``, its joints projected onto the joint
+   limits ``[lower, upper]`` (so no state ever leaves them; the joint energy term is only
+   soft), frozen joints keep their value, each contact index resampled with probability
+   ``switch_probability``;
 3. every ``reset_period`` steps (not in the last ``no_reset_window``), samples in the worst
    tail of the batch's energy distribution (z-score > ``reset_z`` or above a percentile)
    are replaced by fresh initial grasps and always accepted;
@@ -71,6 +73,8 @@ class MalaStar:
         batch_size: B, grasps per object.
         cfg: sampler settings.
         generator: the random generator (seed it for determinism).
+        joint_limits: ``(lower, upper)``, (D,) each [rad or m]: every proposal's joints are
+            projected onto this box (``init_fn`` must draw inside it). None: unbounded.
     """
 
     def __init__(
@@ -82,6 +86,7 @@ class MalaStar:
         batch_size: int,
         cfg: MalaCfg,
         generator: torch.Generator,
+        joint_limits: tuple[torch.Tensor, torch.Tensor] | None = None,
     ) -> None:
         self.energy_fn, self.init_fn, self.cfg, self.gen = energy_fn, init_fn, cfg, generator
         self.allowed = allowed_candidates
@@ -92,6 +97,7 @@ class MalaStar:
         self.idx = idx
         self.dtype: torch.dtype = self.x.dtype
         self.device: torch.device = self.x.device
+        self._box = None if joint_limits is None else _flat_box(joint_limits, self.x)
         self.k = torch.zeros(batch_size, dtype=torch.long, device=self.x.device)
         self.v = torch.zeros_like(self.x)
         self.step_count = 0
@@ -130,7 +136,7 @@ class MalaStar:
         else:
             g2 = (g[finite_rows] ** 2).mean(0) if finite_rows.any() else torch.zeros_like(g[0])
         self.v = cfg.rmsprop_mu * g2.unsqueeze(0) + (1 - cfg.rmsprop_mu) * self.v
-        x_new = self.x - s.unsqueeze(-1) * g / (self.v.sqrt() + 1e-6)
+        x_new = self.project(self.x - s.unsqueeze(-1) * g / (self.v.sqrt() + 1e-6))
         x_new = torch.where(self.frozen, self.x, x_new)
 
         idx_new = self.idx.clone()
@@ -208,6 +214,12 @@ class MalaStar:
         sd = e[fin].std().clamp_min(1e-12)
         return torch.where(fin, (e - mu) / sd, torch.full_like(e, float("inf")))
 
+    def project(self, x: torch.Tensor) -> torch.Tensor:
+        """Flat poses ``x`` (B, 9 + D) with their joints projected onto the joint limits."""
+        if self._box is None:
+            return x
+        return torch.minimum(torch.maximum(x, self._box[0]), self._box[1])
+
     @property
     def pose(self) -> HandPose:
         return HandPose.from_flat(self.x)
@@ -227,7 +239,7 @@ class MalaStar:
         }
 
     def load_state_dict(self, state: dict) -> None:
-        self.x = state["x"].to(dtype=self.dtype, device=self.device)
+        self.x = self.project(state["x"].to(dtype=self.dtype, device=self.device))
         self.idx = state["idx"].to(self.idx.device)
         self.k = state["k"].to(self.k.device)
         self.v = state["v"].to(dtype=self.dtype, device=self.device)
@@ -235,6 +247,13 @@ class MalaStar:
         self.gen.set_state(state["generator"])
         self.history = [StepStats(*h) for h in state.get("history", [])]
         self.energy, self.grad, self.terms = self._evaluate(self.x, self.idx)
+
+
+def _flat_box(joint_limits: tuple[torch.Tensor, torch.Tensor], x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(9 + D,) lower and upper bounds of the flat pose: the root unbounded, the joints boxed."""
+    root = torch.full((HandPose.ROOT_SIZE,), float("inf"), dtype=x.dtype, device=x.device)
+    lo, hi = (t.to(dtype=x.dtype, device=x.device) for t in joint_limits)
+    return torch.cat([-root, lo]), torch.cat([root, hi])
 
 
 def _detach_terms(t: EnergyTerms) -> EnergyTerms:

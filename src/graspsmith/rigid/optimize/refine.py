@@ -6,7 +6,7 @@ distance). The refinement keeps every grasp's contacts (indices fixed), and runs
 the pose and joints for a few hundred steps on the same energy with the penetration and
 force-closure weights raised (:class:`~graspsmith.rigid.optimize.refine_cfg.RefineCfg`), so
 the hand moves out of the object while its contacts stay on the surface and the contact
-layout closes.
+layout closes. After every step the joints are projected onto the hand's limits.
 
 The energy's penetration samples are sparse (2500 object points, 48 per link): an edge or
 corner of a box or hull geom can sit millimetres inside the object between them, which D
@@ -43,8 +43,10 @@ def refinement_energy(energy: GraspEnergy, cfg: RefineCfg) -> GraspEnergy:
 
 
 def _descend(objective: Objective, x0: torch.Tensor, contact_idx: torch.Tensor, frozen_dims: torch.Tensor,
-             n_steps: int, lr: float, progress: Callable[[int], None] | None) -> torch.Tensor:
-    """Adam on the flat poses ``x0`` (B, 9 + D); rows whose objective did not go down keep ``x0``."""
+             n_steps: int, lr: float, progress: Callable[[int], None] | None,
+             clamp: Callable[[torch.Tensor], torch.Tensor]) -> torch.Tensor:
+    """Adam on the flat poses ``x0`` (B, 9 + D), the joints projected by ``clamp`` after every
+    step; rows whose objective did not go down keep ``x0``."""
     x = x0.clone().requires_grad_(True)
     opt = torch.optim.Adam([x], lr=lr)
     with torch.no_grad():
@@ -60,6 +62,8 @@ def _descend(objective: Objective, x0: torch.Tensor, contact_idx: torch.Tensor, 
         x.grad[~finite] = 0.0
         x.grad.nan_to_num_(0.0)
         opt.step()
+        with torch.no_grad():
+            x[:, HandPose.ROOT_SIZE:] = clamp(x[:, HandPose.ROOT_SIZE:])
         if progress is not None:
             progress(k + 1)
     with torch.no_grad():
@@ -93,7 +97,7 @@ def refine(energy: GraspEnergy, pose: HandPose, contact_idx: torch.Tensor, froze
         return e_ref(p, idx).total
 
     x = _descend(sparse, pose.flat().detach(), contact_idx, frozen_dims, cfg.n_steps, cfg.learning_rate,
-                 progress)
+                 progress, energy.hand.clamp)
     if cfg.dense_steps == 0:
         return HandPose.from_flat(x)
     if gauge is None:
@@ -110,7 +114,8 @@ def refine(energy: GraspEnergy, pose: HandPose, contact_idx: torch.Tensor, froze
 
     rows = torch.nonzero(deep, as_tuple=True)[0]
     x = x.clone()
-    x[rows] = _descend(dense, x[rows], contact_idx[rows], frozen_dims, cfg.dense_steps, cfg.learning_rate, None)
+    x[rows] = _descend(dense, x[rows], contact_idx[rows], frozen_dims, cfg.dense_steps, cfg.learning_rate, None,
+                        energy.hand.clamp)
     return HandPose.from_flat(x)
 
 
