@@ -33,6 +33,16 @@ def test_implausible_size_is_refused_before_anything_is_written(tmp_path, capsys
     assert not out.exists()
 
 
+def test_implausible_dataset_size_is_refused_before_anything_is_written(tmp_path, capsys):
+    out = tmp_path / "dataset"
+    objects = tmp_path / "objects.txt"
+    objects.write_text("primitive:sphere\n")
+    assert main(["rigid", "dataset", "--objects", str(objects), "--hands", "robotiq_2f85",
+                 "--grasps-per-object", "1000000000000", "--out", str(out)]) == 2
+    assert "implausible" in _one_line(capsys)
+    assert not out.exists()
+
+
 def test_out_under_a_file_is_one_line(tmp_path, capsys):
     (tmp_path / "afile").write_text("x")
     assert _generate(tmp_path / "afile" / "run") == 2

@@ -315,7 +315,6 @@ def synthesize(
     """
     if workers < 1:
         raise ConfigError(f"workers must be >= 1, got {workers}")
-    check_plausible_size(cfg)
     t0 = time.perf_counter()
     syn = GraspSynthesizer(cfg)
     if check_size:
@@ -341,26 +340,6 @@ def synthesize(
     finally:
         if run_dir is not None:
             run_lock.release(run_dir)
-
-
-#: Largest ``num_grasps`` and ``batch_size`` accepted (refused before anything is allocated
-#: or written; a batch holds about 20 kB per grasp in float64 while it is optimised).
-MAX_NUM_GRASPS = 100_000_000
-MAX_BATCH_SIZE = 1_000_000
-
-
-def check_plausible_size(cfg: SynthesisCfg) -> None:
-    """Refuse sizes no machine can hold before anything is allocated or written.
-
-    Raises:
-        ConfigError: ``num_grasps`` above :data:`MAX_NUM_GRASPS` or ``batch_size`` above
-            :data:`MAX_BATCH_SIZE` (the message shows the value).
-    """
-    if cfg.num_grasps > MAX_NUM_GRASPS:
-        raise ConfigError(f"num_grasps {cfg.num_grasps} is implausible (at most {MAX_NUM_GRASPS:,} per "
-                          "run; split larger sets with `graspsmith rigid dataset`)")
-    if cfg.batch_size > MAX_BATCH_SIZE:
-        raise ConfigError(f"batch_size {cfg.batch_size} is implausible (at most {MAX_BATCH_SIZE:,})")
 
 
 def _synthesize_batches(cfg: SynthesisCfg, syn: GraspSynthesizer, run_dir: Path | None,

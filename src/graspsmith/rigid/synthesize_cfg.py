@@ -5,12 +5,30 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 
 from graspsmith import validation as check
+from graspsmith.errors import ConfigError
 from graspsmith.grasp_types import check_grasp_type
 from graspsmith.rigid.energy.total_cfg import GraspEnergyCfg
 from graspsmith.rigid.optimize.init_cfg import InitCfg
 from graspsmith.rigid.optimize.mala_cfg import MalaCfg
 from graspsmith.rigid.optimize.refine_cfg import RefineCfg
 from graspsmith.rigid.stages import StageCfg
+
+#: Largest ``num_grasps`` and ``batch_size`` accepted (refused when the config is made, so
+#: before anything is allocated or written; a batch holds about 20 kB per grasp in float64
+#: while it is optimised).
+MAX_NUM_GRASPS = 100_000_000
+MAX_BATCH_SIZE = 1_000_000
+
+
+def check_plausible_size(name: str, value: int, limit: int = MAX_NUM_GRASPS) -> None:
+    """Refuse a size no machine can hold.
+
+    Raises:
+        ConfigError: ``value`` above ``limit`` (the message shows both).
+    """
+    if value > limit:
+        raise ConfigError(f"{name} {value} is implausible (at most {limit:,}; split larger sets "
+                          "with `graspsmith rigid dataset`)")
 
 
 @dataclass(frozen=True)
@@ -53,6 +71,8 @@ class SynthesisCfg:
         check_grasp_type(self.grasp_type)
         check.int_at_least("num_grasps", self.num_grasps, 1)
         check.int_at_least("batch_size (MALA* needs batch statistics)", self.batch_size, 2)
+        check_plausible_size("num_grasps", self.num_grasps)
+        check_plausible_size("batch_size", self.batch_size, MAX_BATCH_SIZE)
         check.int_at_least("n_contacts", self.n_contacts, 1)
         check.positive("scale", self.scale)
         check.int_at_least("seed", self.seed, 0)
@@ -67,4 +87,4 @@ class SynthesisCfg:
         return asdict(self)
 
 
-__all__ = ["SynthesisCfg"]
+__all__ = ["MAX_BATCH_SIZE", "MAX_NUM_GRASPS", "SynthesisCfg", "check_plausible_size"]

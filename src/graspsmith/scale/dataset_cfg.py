@@ -12,7 +12,7 @@ from graspsmith import validation as check
 from graspsmith.errors import ConfigError
 from graspsmith.grasp_types import check_grasp_type
 from graspsmith.rigid.evaluate.evaluate_cfg import EvaluateCfg, ProtocolCfg
-from graspsmith.rigid.synthesize_cfg import SynthesisCfg
+from graspsmith.rigid.synthesize_cfg import SynthesisCfg, check_plausible_size
 
 
 def _default_evaluation() -> EvaluateCfg:
@@ -74,6 +74,8 @@ class DatasetCfg:
             check_grasp_type(gt)
         check.int_at_least("grasps_per_object", self.grasps_per_object, 1)
         check.int_at_least("grasps_per_unit", self.grasps_per_unit, 1)
+        check_plausible_size("grasps_per_object", self.grasps_per_object)
+        check_plausible_size("grasps_per_unit", self.grasps_per_unit)
 
     @property
     def batches_per_unit(self) -> int:
