@@ -427,10 +427,10 @@ def box_lsq_value(
     lower: float | torch.Tensor = qp_cfg.LOWER,
     upper: float | torch.Tensor = qp_cfg.UPPER,
     *,
+    backend: Backend = "auto",
     tol_rel: float = qp_cfg.TOL_REL,
     tol_abs: float = qp_cfg.TOL_ABS,
     max_iter: int = qp_cfg.MAX_ITER,
-    backend: Backend = "auto",
 ) -> torch.Tensor:
     """Differentiable optimal value ``E*(W) = min_{lower≤γ≤upper} ‖Wγ‖²``.
 
