@@ -299,7 +299,7 @@ def convert_grasp_set(gs: GraspSet, our_xml: str | os.PathLike, their_xml: str |
     mapping = mapping or mapping_for(gs.hand_name)
     if gs.pregrasp_mujoco_qpos is None or gs.squeeze_mujoco_qpos is None:
         raise StoreError(f"grasp set of {gs.hand_name!r} has no pregrasp/squeeze stages "
-                         "(written before graspsmith 0.2); regenerate it")
+                         "(written by an early development build); regenerate it")
     qm = build_qpos_map(mapping, gs.mujoco_joint_names, their_xml)
     T_root = root_poses(our_xml, mapping.root_body, np.asarray(gs.mujoco_qpos, dtype=np.float64))
     pose = convert_poses(gs.translation, gs.quaternion_wxyz, T_root, qm.T_theirworld_root)  # (N, 7)
