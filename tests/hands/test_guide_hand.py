@@ -5,6 +5,7 @@ a name that a bundled hand has."""
 from __future__ import annotations
 
 import json
+import os
 import shutil
 from pathlib import Path
 
@@ -90,6 +91,9 @@ def test_a_changed_stored_spec_is_refused_in_one_line(runs, tmp_path, capsys):
                  *EVAL]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "hand_spec.yaml does not match the SHA-256" in err[0]
+    from graspsmith.data.manifest import TRUST_ENV, trust_unverified
+
+    assert TRUST_ENV not in os.environ and not trust_unverified()  # the flag ends with its command
 
 
 def test_a_run_without_stored_spec_falls_back_to_the_name_and_checks_it(runs, tmp_path, capsys, caplog):

@@ -47,13 +47,24 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
-    if "--trust-unverified" in argv:
-        from graspsmith.data.manifest import TRUST_ENV
+    if "--trust-unverified" not in argv:
+        return _run(argv)
+    from graspsmith.data.manifest import TRUST_ENV
 
-        argv = [a for a in argv if a != "--trust-unverified"]
-        os.environ[TRUST_ENV] = "1"  # spawned workers inherit it
+    before = os.environ.get(TRUST_ENV)
+    os.environ[TRUST_ENV] = "1"  # spawned workers inherit it
+    try:
+        return _run([a for a in argv if a != "--trust-unverified"])
+    finally:  # the flag is this command's: a later main() in the same process verifies again
+        if before is None:
+            os.environ.pop(TRUST_ENV, None)
+        else:
+            os.environ[TRUST_ENV] = before
+
+
+def _run(argv: list[str]) -> int:
+    parser = build_parser()
     if argv[:3] == ["rigid", "dataset", "status"]:  # the spelling of issue 9 and the docs
         argv = ["rigid", "dataset-status", *argv[3:]]
     args = parser.parse_args(argv)
