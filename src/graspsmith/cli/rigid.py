@@ -107,7 +107,7 @@ def _generate(args: argparse.Namespace) -> int:
         seed=args.seed,
         dtype=args.dtype,
         mala=mala,
-        energy=GraspEnergyCfg(force_closure=_fc_cfg(args.energy)),
+        energy=GraspEnergyCfg(force_closure=fc_cfg(args.energy)),
         refine=RefineCfg(n_steps=args.refine_steps),
     )
     bar = SynthesisBar(cfg.n_batches, cfg.mala.n_steps, cfg.refine.n_steps, disable=args.no_progress,
@@ -134,7 +134,7 @@ def _generate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _fc_cfg(name: str):
+def fc_cfg(name: str):
     from graspsmith.errors import ConfigError
     from graspsmith.rigid.energy.force_closure_cfg import VARIANTS, ForceClosureCfg
 

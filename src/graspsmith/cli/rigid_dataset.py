@@ -34,6 +34,13 @@ def register(rsub: argparse._SubParsersAction) -> None:
     d.add_argument("--steps", type=int, default=7000, help="MALA* steps per batch (default 7000)")
     d.add_argument("--refine-steps", type=int, default=300, help="refinement steps (default 300)")
     d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--optimizer", default="mala_star", choices=["mala_star", "mala"],
+                   help="mala = no adaptive temperature, no resets (ablation)")
+    d.add_argument("--energy", default="graspqp",
+                   help="force-closure energy: graspqp (ours) | dexgraspnet | tdg (ablations)")
+    d.add_argument("--protocols", default="graspqp",
+                   help="with --evaluate: comma-separated protocols, graspqp and/or dexgraspbench "
+                        "(default graspqp)")
     d.add_argument("--out", required=True, help="dataset directory")
     d.add_argument("--workers", default="auto",
                    help="CPUs of the local Ray instance, or 'auto' (default): one per usable CPU "
@@ -116,22 +123,32 @@ def _dataset(args: argparse.Namespace) -> int:
     workers = None if args.ray_address else workers_arg(args.workers)
     if args.steps < 0:
         raise ConfigError(f"--steps must be >= 0, got {args.steps}")
+    names = _split(args.protocols)
+    known = ("graspqp", "dexgraspbench")
+    if not names or any(n not in known for n in names) or len(set(names)) != len(names):
+        raise ConfigError(f"--protocols must name some of {known} once each, got {args.protocols!r}")
 
     from tqdm import tqdm
 
+    from graspsmith.cli.rigid import fc_cfg
+    from graspsmith.rigid.energy.total_cfg import GraspEnergyCfg
+    from graspsmith.rigid.evaluate.evaluate_cfg import EvaluateCfg, ProtocolCfg
     from graspsmith.rigid.optimize.mala_cfg import MalaCfg
     from graspsmith.rigid.optimize.refine_cfg import RefineCfg
     from graspsmith.rigid.synthesize_cfg import SynthesisCfg
     from graspsmith.scale.dataset import run_dataset
     from graspsmith.scale.dataset_cfg import DatasetCfg
 
+    protocols = tuple(ProtocolCfg.named(n) for n in names)
+    mala = (MalaCfg.plain_mala() if args.optimizer == "mala" else MalaCfg()).for_steps(args.steps)
     cfg = DatasetCfg(
         objects=objects, hands=hands,
         grasp_types=grasp_types, grasps_per_object=args.grasps_per_object,
         grasps_per_unit=args.grasps_per_unit,
-        base=SynthesisCfg(batch_size=args.batch_size, seed=args.seed,
-                          mala=MalaCfg().for_steps(args.steps),
-                          refine=RefineCfg(n_steps=args.refine_steps)))
+        base=SynthesisCfg(batch_size=args.batch_size, seed=args.seed, mala=mala,
+                          energy=GraspEnergyCfg(force_closure=fc_cfg(args.energy)),
+                          refine=RefineCfg(n_steps=args.refine_steps)),
+        evaluation=EvaluateCfg(protocols=protocols))
     bar = tqdm(total=0, desc="units", unit="unit", disable=args.no_progress, file=sys.stderr)
     failed = [0]
 
