@@ -274,8 +274,10 @@ def run_dataset(cfg: DatasetCfg, out: str | os.PathLike, *, workers: int | None 
                 if ray_address is None:
                     reaper = start_reaper()  # the local instance dies with this driver
                     try:  # "local": a new instance even where RAY_ADDRESS or a `ray start` is
+                        # worker_niceness 0: the units run at this driver's own priority
+                        # (Ray's default adds 15, so on a shared machine they lost to everything)
                         ray.init(address="local", num_cpus=workers, include_dashboard=False,
-                                 log_to_driver=False)
+                                 log_to_driver=False, _system_config={"worker_niceness": 0})
                     except BaseException:
                         reaper.stop()
                         raise
