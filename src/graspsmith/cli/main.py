@@ -76,6 +76,10 @@ def _run(argv: list[str]) -> int:
         print("graspsmith: interrupted; finished work is kept, rerun the same command to resume",
               file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `graspsmith ... | head`: the reader left; not an error of ours
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # no second BrokenPipeError when Python flushes
+        return 141
     except Exception as exc:
         if os.environ.get("GRASPSMITH_TRACEBACK") == "1":
             raise
