@@ -24,6 +24,10 @@ def register(rsub: argparse._SubParsersAction) -> None:
     e.add_argument("--friction", type=float, default=None, help="override the protocols' friction")
     e.add_argument("--squeeze-scale", type=float, default=None,
                    help="multiply the stored squeeze (0: hold at the grasp; default 1)")
+    e.add_argument("--actuators", default="spec", metavar="spec|model",
+                   help="spec: our stated position servos per joint (the hand spec's gains and torque "
+                   "limits, default); model: the hand model's own actuators as shipped (docs/metrics.md, "
+                   "'Actuator sensitivity')")
     e.add_argument("--workers", default="auto", help="parallel processes, or 'auto' (one per core)")
     e.add_argument("--no-pictures", action="store_true", help="skip the rendered images")
     e.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -69,7 +73,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     from graspsmith.rigid.evaluate.evaluate_cfg import EvaluateCfg
     from graspsmith.rigid.evaluate.runner import evaluate_runs
 
-    cfg = EvaluateCfg(protocols=protocols_from_args(args), workers=workers)
+    cfg = EvaluateCfg(protocols=protocols_from_args(args), workers=workers, actuators=args.actuators)
     bars: list = []  # made once the runs are read, so bad input prints only its error line
 
     def total(n: int) -> None:

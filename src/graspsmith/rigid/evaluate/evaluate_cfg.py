@@ -32,6 +32,9 @@ log = logging.getLogger(__name__)
 
 PROTOCOLS = ("graspqp", "dexgraspbench")
 
+#: ``EvaluateCfg.actuators``: our stated servos (``spec``) or the hand model's own (``model``).
+ACTUATOR_SOURCES = ("spec", "model")
+
 
 @dataclass(frozen=True)
 class ServoCfg:
@@ -209,6 +212,10 @@ class EvaluateCfg:
             one convex piece (no decomposition).
         workers: parallel processes (grasps are split between them).
         servo_override: a servo used for every hand instead of its spec's (:func:`servo_for`).
+        actuators: ``spec``: the model's actuators are replaced by the servos (the spec's or
+            ``servo_override``); ``model``: the hand model's own actuators as shipped drive
+            the joint targets (:mod:`~graspsmith.rigid.evaluate.actuators`; only the servo's
+            armature floor is used).
     """
 
     protocols: tuple[ProtocolCfg, ...] = field(
@@ -217,8 +224,11 @@ class EvaluateCfg:
     convex_tolerance: float = 0.01
     workers: int = 1
     servo_override: ServoCfg | None = None
+    actuators: str = "spec"
 
     def __post_init__(self) -> None:
+        if self.actuators not in ACTUATOR_SOURCES:
+            raise ConfigError(f"actuators must be one of {ACTUATOR_SOURCES}, got {self.actuators!r}")
         if not self.protocols:
             raise ConfigError("at least one protocol is needed")
         names = [p.name for p in self.protocols]
@@ -230,12 +240,18 @@ class EvaluateCfg:
             raise ConfigError(f"workers must be >= 1, got {self.workers}")
 
     def to_dict(self) -> dict:
-        return {
+        """The report's ``config`` (and its resume fingerprint). ``actuators`` appears only
+        when it is ``model``: a default report's fingerprint is that of earlier versions, so
+        they resume."""
+        d = {
             "protocols": [p.to_dict() for p in self.protocols],
             "coacd_threshold": self.coacd_threshold,
             "convex_tolerance": self.convex_tolerance,
             "servo_override": None if self.servo_override is None else asdict(self.servo_override),
         }
+        if self.actuators != "spec":
+            d["actuators"] = self.actuators
+        return d
 
 
-__all__ = ["PROTOCOLS", "EvaluateCfg", "ProtocolCfg", "ServoCfg", "servo_for"]
+__all__ = ["ACTUATOR_SOURCES", "PROTOCOLS", "EvaluateCfg", "ProtocolCfg", "ServoCfg", "servo_for"]

@@ -203,12 +203,12 @@ def _scene_for(run: Path, joint_names: tuple[str, ...], obj_spec: str, scale: fl
     from graspsmith.rigid.evaluate.object_collision import convex_decomposition
     from graspsmith.rigid.evaluate.scene import build_scene
 
-    key = (str(run), proto, servo)
+    key = (str(run), proto, servo, cfg.actuators)
     if key not in _SCENES:
         obj = load_object(obj_spec, scale=scale)
         dec = convex_decomposition(obj.mesh, cfg.coacd_threshold, cfg.convex_tolerance)
         _SCENES.clear()  # one scene at a time per process
-        _SCENES[key] = build_scene(run / HAND_MODEL_FILE, joint_names, dec, proto, servo)
+        _SCENES[key] = build_scene(run / HAND_MODEL_FILE, joint_names, dec, proto, servo, cfg.actuators)
     return _SCENES[key]
 
 
@@ -285,11 +285,12 @@ def evaluate_runs(run_dirs: list[str | os.PathLike], out: str | os.PathLike, cfg
     runs = [load_run(p, f"{i:02d}_{Path(p).resolve().name}") for i, p in enumerate(run_dirs)]
     specs = {r.key: run_hand_spec(r.path, r.grasps.hand_name) for r in runs}
     joint_limits = _joint_limits(runs, specs)  # builds each run's hand: a misfit stops here
+    actuators = _model_actuators(runs) if cfg.actuators == "model" else None  # refused before any write
     fingerprint = {"evaluate": cfg.to_dict(),
                    "runs": [{"path": str(r.path.resolve()), "grasps_sha256": r.digest} for r in runs]}
     out_dir, _ = prepare_run_dir(out, fingerprint, "rigid.evaluate")
     try:
-        return _evaluate_into(out_dir, runs, specs, joint_limits, cfg, progress, progress_total, t0)
+        return _evaluate_into(out_dir, runs, specs, joint_limits, cfg, progress, progress_total, t0, actuators)
     finally:
         run_lock.release(out_dir)
 
@@ -308,9 +309,22 @@ def _finished(path: Path) -> bool:
         return False
 
 
+def _model_actuators(runs: list[RunInput]) -> dict[str, list[dict]]:
+    """hand name -> its model's actuators (``--actuators model``; checks they hold the targets).
+
+    Raises:
+        HandModelError: a hand's actuators cannot hold its joint targets.
+    """
+    from graspsmith.rigid.evaluate.actuators import model_actuators
+
+    return {r.grasps.hand_name: [a.to_dict() for a in model_actuators(
+        str(r.hand_xml), tuple(r.grasps.joint_names), r.grasps.hand_name).actuators] for r in runs}
+
+
 def _evaluate_into(out_dir: Path, runs: list[RunInput], specs: dict[str, HandSpec], joint_limits: dict,
                    cfg: EvaluateCfg, progress: ProgressFn | None,
-                   progress_total: Callable[[int], None] | None, t0: float) -> EvaluationReport:
+                   progress_total: Callable[[int], None] | None, t0: float,
+                   actuators: dict[str, list[dict]] | None = None) -> EvaluationReport:
     from graspsmith.rigid.evaluate.metrics_summary import summarize
 
     done_marker = out_dir / "metrics.json"
@@ -339,10 +353,11 @@ def _evaluate_into(out_dir: Path, runs: list[RunInput], specs: dict[str, HandSpe
                   "object": r.grasps.object_id, "grasp_type": r.grasps.grasp_type,
                   "n_grasps": r.grasps.n_grasps, "grasps_sha256": r.digest} for r in runs],
         "objects": objects,
-        "servos": {r.grasps.hand_name: dataclasses.asdict(cfg.servo_override or servo_for(specs[r.key]))
-                   for r in runs},
+        "servos": {r.grasps.hand_name: _servo_record(cfg, specs[r.key]) for r in runs},
         "protocols": {},
     }
+    if actuators is not None:
+        metrics["actuators"] = {"source": "model", "hands": actuators}
     for p in cfg.protocols:
         sel = [row for row in rows if row["protocol"] == p.name]
         table = {
@@ -441,7 +456,14 @@ def _evaluate_unit(run: RunInput, spec: HandSpec, proto: ProtocolCfg, cfg: Evalu
                "energy": {k: float(v[i]) for k, v in gs.energies.items()}}
         rows.append(row)
     atomic_write_json(path, {"run": run.key, "protocol": proto.to_dict(), "object": gs.object_id,
-                             "decomposition": dec.summary(), "servo": dataclasses.asdict(servo), "rows": rows})
+                             "decomposition": dec.summary(), "servo": _servo_record(cfg, spec), "rows": rows})
+
+
+def _servo_record(cfg: EvaluateCfg, spec: HandSpec) -> dict:
+    """What the report states of a hand's servos: all of them under ``actuators="spec"``,
+    only the armature floor under ``model`` (the model's actuators are in ``actuators``)."""
+    servo = dataclasses.asdict(cfg.servo_override or servo_for(spec))
+    return servo if cfg.actuators == "spec" else {"armature": servo["armature"]}
 
 
 #: Columns of ``per_grasp.csv``.

@@ -6,10 +6,13 @@ refers to) and puts the object, on a free joint, at the inverse of the stored ha
 One compiled model then serves every grasp of a run; forces that the protocol states in the
 object frame are rotated into the hand frame.
 
-The model's own actuators are replaced by one position servo per independent joint with the
-stated strength (:class:`~graspsmith.rigid.evaluate.evaluate_cfg.ServoCfg`); coupled joints
-follow through the model's equality constraints. Contact exclusions of the original model
-are kept by ``hand_model.xml`` itself.
+By default (``actuators="spec"``) the model's own actuators are replaced by one position
+servo per independent joint with the stated strength
+(:class:`~graspsmith.rigid.evaluate.evaluate_cfg.ServoCfg`); coupled joints follow through
+the model's equality constraints. With ``actuators="model"`` the model's actuators stay as
+shipped and :class:`~graspsmith.rigid.evaluate.actuators.ControlMap` turns the joint targets
+into their controls; the servo's armature floor applies either way. Contact exclusions of
+the original model are kept by ``hand_model.xml`` itself.
 """
 
 from __future__ import annotations
@@ -21,8 +24,9 @@ import mujoco
 import numpy as np
 import trimesh
 
-from graspsmith.errors import HandModelError
-from graspsmith.rigid.evaluate.evaluate_cfg import ProtocolCfg, ServoCfg
+from graspsmith.errors import ConfigError, HandModelError
+from graspsmith.rigid.evaluate.actuators import ControlMap
+from graspsmith.rigid.evaluate.evaluate_cfg import ACTUATOR_SOURCES, ProtocolCfg, ServoCfg
 from graspsmith.rigid.evaluate.object_collision import ConvexDecomposition
 
 OBJECT_BODY = "graspsmith_object"
@@ -38,9 +42,11 @@ class GraspScene:
         object_qpos: (7,) qpos addresses of the object's free joint.
         object_dof: (6,) dof addresses of the object's free joint.
         hand_qpos: name -> qpos address of every hand joint.
-        servo_joints: (D,) independent joint names, the order of ``ctrl``.
+        servo_joints: (D,) independent joint names, the order of the joint targets.
         object_geoms: (G,) geom ids of the object's convex pieces.
         hand_body_mask: (nbody,) bool, bodies that belong to the hand.
+        controls: the map from joint targets to the model's own actuators' controls, or None
+            for our servos (one per independent joint: ``ctrl`` is the target itself).
     """
 
     model: mujoco.MjModel
@@ -52,6 +58,11 @@ class GraspScene:
     servo_joints: tuple[str, ...]
     object_geoms: np.ndarray
     hand_body_mask: np.ndarray
+    controls: ControlMap | None = None
+
+    def to_ctrl(self, q: np.ndarray) -> np.ndarray:
+        """(D,) independent-joint targets [rad or m] -> (nu,) the scene's ``ctrl``."""
+        return q if self.controls is None else self.controls(q)
 
     def hand_object_contacts(self) -> list[tuple[int, float]]:
         """(hand body id, signed distance [m]) of every active hand-object contact."""
@@ -91,7 +102,8 @@ def _inertia(pieces, mass: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def build_scene(hand_xml: str | Path, joint_names: tuple[str, ...], obj: ConvexDecomposition,
-                protocol: ProtocolCfg, servo: ServoCfg) -> GraspScene:
+                protocol: ProtocolCfg, servo: ServoCfg, actuators: str = "spec",
+                hand: str | None = None) -> GraspScene:
     """Compile the test scene of one run under one protocol.
 
     Args:
@@ -99,42 +111,41 @@ def build_scene(hand_xml: str | Path, joint_names: tuple[str, ...], obj: ConvexD
         joint_names: (D,) the hand's independent joints (the stored ``joint_names``).
         obj: the object's convex pieces (object frame).
         protocol: contact and solver settings come from it.
-        servo: the joint servos.
+        servo: the joint servos (with ``actuators="model"`` only its armature floor is used).
+        actuators: ``spec`` (our servos) or ``model`` (the model's own actuators).
+        hand: the hand's name, for messages.
     Raises:
-        HandModelError: the hand model does not load or lacks a joint, or the scene does not
-            compile.
+        HandModelError: the hand model does not load or lacks a joint, its actuators cannot
+            hold the joint targets (``model``), or the scene does not compile.
     """
+    if actuators not in ACTUATOR_SOURCES:
+        raise ConfigError(f"actuators must be one of {ACTUATOR_SOURCES}, got {actuators!r}")
     try:
         ms = mujoco.MjSpec.from_file(str(hand_xml))
     except Exception as exc:
         raise HandModelError(f"{hand_xml}: MuJoCo cannot load the hand model: {exc}") from exc
     hand_bodies = {b.name for b in ms.bodies}
+    controls = None
+    if actuators == "model":
+        try:
+            hand_model = ms.compile()
+        except Exception as exc:
+            raise HandModelError(f"{hand_xml}: the hand model does not compile: {exc}") from exc
+        controls = ControlMap(hand_model, tuple(joint_names), hand)
     ms.option.gravity = [0.0, 0.0, 0.0]
     ms.option.timestep = protocol.timestep
     ms.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     ms.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     ms.option.impratio = 10.0
     ms.option.noslip_iterations = protocol.noslip_iterations
-    for a in list(ms.actuators):
-        ms.delete(a)
     for j in ms.joints:
         j.armature = max(float(j.armature), servo.armature)
     known = {j.name for j in ms.joints}
     for jn in joint_names:
         if jn not in known:
             raise HandModelError(f"{hand_xml}: no joint {jn!r} (the stored joint_names); joints: {sorted(known)}")
-        j = ms.joint(jn)
-        a = ms.add_actuator()
-        a.name = f"servo_{jn}"
-        a.target = jn
-        a.trntype = mujoco.mjtTrn.mjTRN_JOINT
-        a.set_to_position(kp=servo.kp, kv=servo.kv)
-        a.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        a.forcerange = [-servo.force_limit, servo.force_limit]
-        lo, hi = np.asarray(j.range, dtype=float)
-        if hi > lo:
-            a.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-            a.ctrlrange = [lo, hi]
+    if controls is None:
+        _add_servos(ms, joint_names, servo)
     body = ms.worldbody.add_body()
     body.name = OBJECT_BODY
     body.add_freejoint()
@@ -174,7 +185,26 @@ def build_scene(hand_xml: str | Path, joint_names: tuple[str, ...], obj: ConvexD
     geoms = np.flatnonzero(m.geom_bodyid == ob)
     mask = np.array([m.body(b).name in hand_bodies and b != 0 for b in range(m.nbody)])
     return GraspScene(m, d, ob, np.arange(qa, qa + 7), np.arange(da, da + 6), hand_qpos,
-                      tuple(joint_names), geoms, mask)
+                      tuple(joint_names), geoms, mask, controls)
+
+
+def _add_servos(ms: mujoco.MjSpec, joint_names: tuple[str, ...], servo: ServoCfg) -> None:
+    """Replace the model's actuators with one position servo per independent joint."""
+    for a in list(ms.actuators):
+        ms.delete(a)
+    for jn in joint_names:
+        j = ms.joint(jn)
+        a = ms.add_actuator()
+        a.name = f"servo_{jn}"
+        a.target = jn
+        a.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        a.set_to_position(kp=servo.kp, kv=servo.kv)
+        a.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        a.forcerange = [-servo.force_limit, servo.force_limit]
+        lo, hi = np.asarray(j.range, dtype=float)
+        if hi > lo:
+            a.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            a.ctrlrange = [lo, hi]
 
 
 def object_pose_in_hand(translation: np.ndarray, quaternion_wxyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -113,8 +113,8 @@ def _hold(scene: GraspScene, pose: np.ndarray) -> None:
 
 def _run_stage(scene: GraspScene, start: np.ndarray, end: np.ndarray, duration: float,
                hold: np.ndarray | None, observe: StepObserver | None = None, stage: str = "") -> bool:
-    """Interpolate the servo targets from ``start`` to ``end`` over ``duration`` [s]; returns
-    False when the simulation diverges."""
+    """Interpolate the controls (:meth:`GraspScene.to_ctrl`) from ``start`` to ``end`` over
+    ``duration`` [s]; returns False when the simulation diverges."""
     m, d = scene.model, scene.data
     n = max(1, int(round(duration / m.opt.timestep))) if duration > 0 else 0
     for i in range(n):
@@ -152,14 +152,16 @@ def _grasp_into(scene: GraspScene, g: GraspInput, proto: ProtocolCfg,
     depths = [-dist for _, dist in scene.hand_object_contacts()]
     pen = max([0.0] + depths)
     hold = d.qpos[scene.object_qpos].copy() if proto.hold_object else None
-    squeeze = g.grasp + proto.squeeze_scale * (g.squeeze - g.grasp)
+    squeeze = scene.to_ctrl(g.grasp + proto.squeeze_scale * (g.squeeze - g.grasp))
+    grasp = scene.to_ctrl(g.grasp)
     ok = True
     if proto.use_pregrasp and g.pregrasp_qpos is not None:
-        d.ctrl[:] = g.pregrasp
-        ok = _run_stage(scene, g.pregrasp, g.grasp, proto.approach_time, hold, observe, "approach")
-    d.ctrl[:] = g.grasp
-    ok = ok and _run_stage(scene, g.grasp, g.grasp, proto.close_time, hold, observe, "close")
-    ok = ok and _run_stage(scene, g.grasp, squeeze, proto.squeeze_time, hold, observe, "squeeze")
+        pregrasp = scene.to_ctrl(g.pregrasp)
+        d.ctrl[:] = pregrasp
+        ok = _run_stage(scene, pregrasp, grasp, proto.approach_time, hold, observe, "approach")
+    d.ctrl[:] = grasp
+    ok = ok and _run_stage(scene, grasp, grasp, proto.close_time, hold, observe, "close")
+    ok = ok and _run_stage(scene, grasp, squeeze, proto.squeeze_time, hold, observe, "squeeze")
     return ok and not _diverged(d), pen
 
 
