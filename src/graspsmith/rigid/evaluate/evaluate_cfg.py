@@ -38,7 +38,8 @@ ACTUATOR_SOURCES = ("spec", "model")
 
 @dataclass(frozen=True)
 class ServoCfg:
-    """Joint position servos of the evaluated hand (they replace the model's actuators).
+    """Joint position servos of the evaluated hand (they replace the model's actuators
+    unless ``EvaluateCfg.actuators`` is ``model``; then only ``armature`` is used).
 
     Each hand states its own in its spec (``servo`` in the YAML, see :func:`servo_for`).
     One position servo per independent joint, ``tau = clip(kp (q* - q) - kv qdot, +-force)``;
