@@ -144,3 +144,22 @@ def test_default_config_is_unchanged_and_a_bad_value_is_refused():
     assert EvaluateCfg(actuators="model").to_dict() == {**EvaluateCfg().to_dict(), "actuators": "model"}
     with pytest.raises(ConfigError, match=r"actuators must be one of \('spec', 'model'\), got 'shipped'"):
         EvaluateCfg(actuators="shipped")
+
+
+GEARED = """<mujoco><compiler angle="radian"/><worldbody><body name="link"><joint name="j" type="hinge" axis="0 0 1" range="-1 1"
+  armature="0.001" damping="0.05"/><geom type="capsule" fromto="0 0 0 0.05 0 0" size="0.01"/></body></worldbody>
+  <actuator><position joint="j" kp="4" gear="2" ctrlrange="-2 2"/></actuator></mujoco>"""
+
+
+def test_a_geared_actuator_gets_gear_times_the_target_and_reaches_it():
+    from graspsmith.rigid.evaluate.actuators import ControlMap
+
+    m = mujoco.MjModel.from_xml_string(GEARED)
+    cm = ControlMap(m, ("j",), "geared")
+    ctrl = cm(np.array([0.3]))
+    np.testing.assert_allclose(ctrl, [0.6], rtol=0, atol=1e-12)  # MuJoCo's length is gear x q
+    d = mujoco.MjData(m)
+    d.ctrl[:] = ctrl
+    for _ in range(2000):
+        mujoco.mj_step(m, d)
+    np.testing.assert_allclose(d.qpos, [0.3], rtol=0, atol=1e-4)
