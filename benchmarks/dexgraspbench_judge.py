@@ -150,7 +150,7 @@ def main() -> None:
         print(json.dumps({k2: v for k2, v in res.items() if k2 != "per_grasp"}, indent=1), flush=True)
     doc = {"versions": versions, "command": " ".join(sys.argv), "date_utc": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
            "results": results}
-    out = work / f"judge_{'_'.join(r['hand'] for r in results)}.json"
+    out = work / f"judge_{'_'.join(dict.fromkeys(r['hand'] for r in results))}.json"
     out.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
     print(f"\nDexGraspBench {versions['commit'][:12]}, MuJoCo {versions['mujoco']} (its env), "
           f"written {out}\n")
@@ -163,6 +163,33 @@ def main() -> None:
         print(f"| {r['hand']} | {r['n_evaluated']} | {e['rate']} | {e['ho_pene_mm_mean']:.2f} / {e['ho_pene_mm_max']:.2f} | "
               f"{r['export']['fk_residual_mm']['max']:.2g} | {g.get('rate', '-')} | {d.get('rate', '-')} | "
               f"{d.get('D_mm_mean', float('nan')):.2f} | {d.get('agree_with_external', '-')} |")
+    _pooled(results, format_rate)
+
+
+def _pooled(results: list[dict], format_rate) -> None:
+    """Per hand, over all its runs (objects): the judge's and our verdicts on the same grasps."""
+    hands = list(dict.fromkeys(r["hand"] for r in results))
+    if len(hands) == len(results):
+        return
+    print("\nPooled per hand (all runs):\n")
+    print("| hand | runs | N | DexGraspBench success | its penetration mean [mm] | ours graspqp |"
+          " ours dexgraspbench | agree (ours dgb vs its) |")
+    print("|---|---|---|---|---|---|---|---|")
+    for h in hands:
+        rs = [r for r in results if r["hand"] == h]
+        ext = [g for r in rs for g in r["per_grasp"].values()]
+        n_ok = sum(g["success"] for g in ext)
+        pen = float(np.mean([g["ho_pene_mm"] for g in ext])) if ext else float("nan")
+        cells = []
+        for proto in ("graspqp", "dexgraspbench"):
+            num = [tuple(map(int, r["ours"][proto]["rate"].split("(")[1].split(")")[0].split("/")))
+                   for r in rs if r.get("ours", {}).get(proto, {}).get("rate")]
+            cells.append(format_rate(sum(a for a, _ in num), sum(b for _, b in num)) if num else "-")
+        agree = [tuple(map(int, r["ours"]["dexgraspbench"]["agree_with_external"].split("/")))
+                 for r in rs if r.get("ours", {}).get("dexgraspbench")]
+        ag = f"{sum(a for a, _ in agree)}/{sum(b for _, b in agree)}" if agree else "-"
+        print(f"| {h} | {len(rs)} | {len(ext)} | {format_rate(n_ok, len(ext)) if ext else '-'} | {pen:.2f} | "
+              f"{cells[0]} | {cells[1]} | {ag} |")
 
 
 if __name__ == "__main__":

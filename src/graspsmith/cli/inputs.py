@@ -106,4 +106,17 @@ def check_out_dir(value: str) -> Path:
     return p
 
 
-__all__ = ["check_hand", "check_object", "check_out_dir", "grasp_type_for", "workers_arg"]
+def force_closure_cfg(name: str):
+    """``--energy``: the force-closure variant by name (graspqp | dexgraspnet | tdg)."""
+    from graspsmith.errors import ConfigError
+    from graspsmith.rigid.energy.force_closure_cfg import VARIANTS, ForceClosureCfg
+
+    makers = {"graspqp": ForceClosureCfg.reference, "dexgraspnet": ForceClosureCfg.dexgraspnet,
+              "tdg": ForceClosureCfg.tdg}
+    if name not in makers:
+        raise ConfigError(f"--energy must be one of {VARIANTS}, got {name!r}")
+    return makers[name]()
+
+
+__all__ = ["check_hand", "check_object", "check_out_dir", "force_closure_cfg", "grasp_type_for",
+           "workers_arg"]

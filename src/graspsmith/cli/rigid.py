@@ -84,6 +84,7 @@ def _generate(args: argparse.Namespace) -> int:
 
     import torch
 
+    from graspsmith.cli.inputs import force_closure_cfg
     from graspsmith.cli.progress import SynthesisBar
     from graspsmith.rigid.energy.total_cfg import GraspEnergyCfg
     from graspsmith.rigid.optimize.mala_cfg import MalaCfg
@@ -107,7 +108,7 @@ def _generate(args: argparse.Namespace) -> int:
         seed=args.seed,
         dtype=args.dtype,
         mala=mala,
-        energy=GraspEnergyCfg(force_closure=fc_cfg(args.energy)),
+        energy=GraspEnergyCfg(force_closure=force_closure_cfg(args.energy)),
         refine=RefineCfg(n_steps=args.refine_steps),
     )
     bar = SynthesisBar(cfg.n_batches, cfg.mala.n_steps, cfg.refine.n_steps, disable=args.no_progress,
@@ -132,17 +133,6 @@ def _generate(args: argparse.Namespace) -> int:
     }
     print(json.dumps(summary, indent=2))
     return 0
-
-
-def fc_cfg(name: str):
-    from graspsmith.errors import ConfigError
-    from graspsmith.rigid.energy.force_closure_cfg import VARIANTS, ForceClosureCfg
-
-    makers = {"graspqp": ForceClosureCfg.reference, "dexgraspnet": ForceClosureCfg.dexgraspnet,
-              "tdg": ForceClosureCfg.tdg}
-    if name not in makers:
-        raise ConfigError(f"--energy must be one of {VARIANTS}, got {name!r}")
-    return makers[name]()
 
 
 def _median(v):

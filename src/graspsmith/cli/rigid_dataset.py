@@ -130,7 +130,7 @@ def _dataset(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
-    from graspsmith.cli.rigid import fc_cfg
+    from graspsmith.cli.inputs import force_closure_cfg
     from graspsmith.rigid.energy.total_cfg import GraspEnergyCfg
     from graspsmith.rigid.evaluate.evaluate_cfg import EvaluateCfg, ProtocolCfg
     from graspsmith.rigid.optimize.mala_cfg import MalaCfg
@@ -146,7 +146,7 @@ def _dataset(args: argparse.Namespace) -> int:
         grasp_types=grasp_types, grasps_per_object=args.grasps_per_object,
         grasps_per_unit=args.grasps_per_unit,
         base=SynthesisCfg(batch_size=args.batch_size, seed=args.seed, mala=mala,
-                          energy=GraspEnergyCfg(force_closure=fc_cfg(args.energy)),
+                          energy=GraspEnergyCfg(force_closure=force_closure_cfg(args.energy)),
                           refine=RefineCfg(n_steps=args.refine_steps)),
         evaluation=EvaluateCfg(protocols=protocols))
     bar = tqdm(total=0, desc="units", unit="unit", disable=args.no_progress, file=sys.stderr)
