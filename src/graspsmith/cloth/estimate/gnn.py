@@ -372,7 +372,7 @@ def _screen(est: GNNEstimator, state, point_cloud, gripper, table_z: float):
 def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: float = 0.0,
                    min_separation: float = 0.2, grasp_depth: float = 0.003,
                    screen_gripper=None, screen_top: int | None = None,
-                   pair: str = "separation") -> GNNGrasp:
+                   pair: str = "separation", key_nms: float | None = None) -> GNNGrasp:
     """Two grasp poses from a model (module docstring).
 
     Args:
@@ -399,6 +399,10 @@ def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: flo
             diagonal pair does not; T-shirt: the two shoulders or the two hem corners), or
             as near it as an accepted grasp gets (:func:`~graspsmith.cloth.estimate.pairing.adjacent_pair`), among the
             ``screen_top`` best nodes; else as ``"separation"``.
+        key_nms: adjacent pairing only: pair on the key calls left by non-maximum
+            suppression within this geodesic radius [m]
+            (:func:`~graspsmith.cloth.estimate.key_calls.suppress_calls`); None: on every
+            node with ``key > 0.5``.
     Raises:
         ModelFileError: the state is of another cloth type than the model's.
         ConfigError: adjacent pairing without a mesh-mode model and state, mesh screening
@@ -455,7 +459,17 @@ def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: flo
     band = ADJACENT_GEODESIC.get(est.cloth_type)
     if pair == "adjacent" and band is not None and len(cands) >= 2:
         key = 1.0 - prob[:, est.groups.index("G_none")]  # (V,) P(key-cluster vertex)
-        ab = adjacent_pair(state, g, cands, gr, key, band, min_separation)
+        calls = None
+        if key_nms is not None:
+            from graspsmith.cloth.estimate.key_calls import (
+                call_distances,
+                key_calls,
+                suppress_calls,
+            )
+
+            c = key_calls(key)
+            calls = suppress_calls(key, c, call_distances(g, c, state), key_nms)
+        ab = adjacent_pair(state, g, cands, gr, key, band, min_separation, calls=calls)
         if ab is not None:
             ia, ib = ab
             nodes, poses = [int(cands[ia][0]), int(cands[ib][0])], [cands[ia][1], cands[ib][1]]

@@ -45,7 +45,8 @@ ADJACENT_SIGMA = 0.05
 
 
 def adjacent_pair(state, g: NodeGraph, cands: list, gr: np.ndarray, key: np.ndarray,
-                   band: tuple[float, float], min_separation: float) -> tuple[int, int] | None:
+                   band: tuple[float, float], min_separation: float,
+                   calls: np.ndarray | None = None) -> tuple[int, int] | None:
     """Indices into ``cands`` of the pair for ``pair="adjacent"`` (mesh mode), or None.
 
     Arm ``a`` should hold a corner and arm ``b`` a corner that shares an edge with it (T-shirt:
@@ -53,15 +54,17 @@ def adjacent_pair(state, g: NodeGraph, cands: list, gr: np.ndarray, key: np.ndar
     that corner has no accepted grasp (occluded, or under another layer), the accepted node
     nearest to it. So over ordered candidate pairs at least ``min_separation`` apart this
     maximises ``gr[a] + A(a, b)`` with ``A(a, b) = max_c key[c] exp(-geo(b, c) / sigma)``
-    over the vertices ``c`` the network calls key-cluster vertices (``key > 0.5``, occluded
-    ones included) whose geodesic from ``a`` lies in ``band``; ``geo`` is the distance along
+    over the vertices ``c`` the network calls key-cluster vertices (``calls``; None: every
+    node with ``key > 0.5``, occluded ones included; a sharper set:
+    :func:`~graspsmith.cloth.estimate.key_calls.suppress_calls`) whose geodesic from ``a``
+    lies in ``band``; ``geo`` is the distance along
     the deformed mesh, ``sigma`` :data:`ADJACENT_SIGMA`. ``A`` is 1 when ``b`` is on such a
     corner and falls off as it lies farther from it. None when no key vertex is in ``band``
     of any candidate.
     """
     ids = np.array([i for i, _ in cands])
     geo = mesh_geodesics(state, g.vertex_ids[ids])  # (C, V), over the mesh's vertices
-    kv = np.flatnonzero(key > 0.5)  # node = vertex in mesh mode
+    kv = np.flatnonzero(key > 0.5) if calls is None else np.asarray(calls, np.int64)  # node = vertex
     if len(kv) == 0:
         return None
     gk = geo[:, g.vertex_ids[kv]]  # (C, K)
