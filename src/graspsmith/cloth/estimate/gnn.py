@@ -400,8 +400,10 @@ def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: flo
             as near it as an accepted grasp gets (:func:`~graspsmith.cloth.estimate.pairing.adjacent_pair`), among the
             ``screen_top`` best nodes; else as ``"separation"``.
         key_nms: adjacent pairing only: pair on the key calls left by non-maximum
-            suppression within this geodesic radius [m]
-            (:func:`~graspsmith.cloth.estimate.key_calls.suppress_calls`); None: on every
+            suppression within this geodesic radius [m], at most as many as the cloth type
+            has key clusters (4 towel, 6 T-shirt; the rule ``topk`` of
+            ``benchmarks/cloth_key_precision.py`` with 0.1 m,
+            :func:`~graspsmith.cloth.estimate.key_calls.suppress_calls`); None: on every
             node with ``key > 0.5``.
     Raises:
         ModelFileError: the state is of another cloth type than the model's.
@@ -461,6 +463,7 @@ def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: flo
         key = 1.0 - prob[:, est.groups.index("G_none")]  # (V,) P(key-cluster vertex)
         calls = None
         if key_nms is not None:
+            from graspsmith.cloth.assets import cluster_key_points
             from graspsmith.cloth.estimate.key_calls import (
                 call_distances,
                 key_calls,
@@ -468,7 +471,8 @@ def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: flo
             )
 
             c = key_calls(key)
-            calls = suppress_calls(key, c, call_distances(g, c, state), key_nms)
+            calls = suppress_calls(key, c, call_distances(g, c, state), key_nms,
+                                   top_k=len(cluster_key_points(est.cloth_type)))
         ab = adjacent_pair(state, g, cands, gr, key, band, min_separation, calls=calls)
         if ab is not None:
             ia, ib = ab
