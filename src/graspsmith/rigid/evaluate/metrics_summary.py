@@ -190,6 +190,36 @@ def summarize(table: Mapping[str, Any] | Sequence[Mapping[str, Any]],
         out[f"per_{k}"] = {g: _block(stats_of(np.asarray(r))) for g, r in sorted(groups.items())}
     return out
 
+#: Trial outcomes whose six pushes were all simulated (the others have no push to read).
+_TESTED_REASONS = ("ok", "slipped")
 
 
-__all__ = ["summarize"]
+def reference_rule_success(held: Any, reason: Sequence[str]) -> np.ndarray:
+    """Success under the GraspQP reference's own rule, read from our trials.
+
+    The reference's evaluator (``graspqp_isaaclab/agents/eval.py``) runs several trials per
+    grasp, each pulling the object along x, y and z in turn; a trial passes when **any one**
+    of its pull phases holds, and a grasp counts when at least half of its trials pass. Our
+    protocols run one deterministic trial per direction (+x, -x, +y, -y, +z, -z), so the rule
+    maps to: **success when any of the six pushes held** (and the trial got to push at all:
+    reason ``ok`` or ``slipped``). It is looser than our ``success`` (all six held) and than
+    ``success_any_axis`` (one of each axis pair held): strict <= any axis <= reference.
+
+    Args:
+        held: (N, 6) bool, held per direction (``DIRECTIONS`` order).
+        reason: (N,) the trials' failure reasons.
+    Returns:
+        (N,) bool.
+    Raises:
+        ShapeError: ``held`` is not (N, 6) or ``reason`` is not (N,).
+    """
+    h = np.asarray(held, dtype=bool)
+    if h.ndim != 2 or h.shape[1] != 6:
+        raise ShapeError(f"held must be (N, 6), got shape {h.shape}")
+    if len(reason) != h.shape[0]:
+        raise ShapeError(f"reason must be ({h.shape[0]},), got {len(reason)} entries")
+    tested = np.array([r in _TESTED_REASONS for r in reason], dtype=bool)
+    return tested & h.any(axis=1)
+
+
+__all__ = ["reference_rule_success", "summarize"]
