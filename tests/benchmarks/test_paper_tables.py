@@ -19,10 +19,11 @@ from graspsmith.stats import format_rate, wilson_interval
 REPO = Path(__file__).resolve().parents[2]
 DIRS = ("+x", "-x", "+y", "-y", "+z", "-z")
 
-#: The power grid's command as the coordinator runs it (with ROOT for its --out).
+#: The power grid's command as the coordinator runs it (with ROOT for its --out; 8 grasps per
+#: object since 03:34 UTC, when the 16-grasp run was stopped for time).
 POWER_COMMAND = ("python3 -m graspsmith rigid dataset --objects benchmarks/grids/small_objects.txt --hands "
                  "allegro,shadow,ability,robotiq_2f140,robotiq_3f,leap,robotiq_2f85 --grasp-types power "
-                 "--grasps-per-object 16 --grasps-per-unit 16 --batch-size 16 --steps 1500 --seed 0 --evaluate "
+                 "--grasps-per-object 8 --grasps-per-unit 8 --batch-size 8 --steps 1500 --seed 0 --evaluate "
                  "--protocols graspqp,dexgraspbench --out ROOT/power")
 
 
@@ -170,6 +171,21 @@ def test_section_reports_missing_grids_and_replaces_its_markers(bench_root, tmp_
 
 
 @pytest.mark.slow  # the 2-unit dataset: ~1-8 min on 2 shared cores, once per session
+def test_a_dataset_made_by_another_command_is_flagged(bench_root):
+    from graspsmith.scale.benchmark.document import build_section, load
+    from graspsmith.scale.benchmark.grids import GRIDS, config_differences
+
+    loaded = load(bench_root)
+    diff = config_differences(GRIDS["power"].datasets[0], loaded.datasets["power"].config, REPO)
+    assert "grasps_per_object: 4 (command: 8)" in diff and "n_steps: 20 (command: 1500)" in diff
+    assert any(d.startswith("objects: ['primitive:box']") for d in diff)
+    assert not [d for d in diff if d.startswith(("protocols", "energy", "seed", "adaptive"))]
+    text = build_section(loaded, root_arg="ROOT", img_dir=bench_root.parent / "img_flag", img_rel="img",
+                         command="test", date="today", gallery=False, repo=REPO)
+    assert "**`power` on disk was not made by the command above**" in text
+
+
+@pytest.mark.slow  # the 2-unit dataset: ~1-8 min on 2 shared cores, once per session
 def test_failed_units_are_counted_and_listed(bench_root):
     import dataclasses
 
@@ -184,6 +200,35 @@ def test_failed_units_are_counted_and_listed(bench_root):
     assert "| robotiq_2f85 | 0 / 1 / 0 | 0 |" in table_power(bad, loaded.limits)
     listed = failed_units(bad)
     assert "(1 of 2)" in listed and "`primitive:box`, robotiq_2f85, power: ConfigError: object too small" in listed
+
+
+@pytest.mark.slow  # the 2-unit dataset: ~1-8 min on 2 shared cores, once per session
+def test_every_table_builds_from_datasets_on_disk(bench_root, tmp_path):
+    """The real dataset standing in for every grid's datasets: Tables 2-4 and their pictures."""
+    import dataclasses
+
+    from graspsmith.scale.benchmark.document import build_section, load
+    from graspsmith.scale.benchmark.grids import GRIDS
+
+    loaded = load(bench_root)
+    ds = loaded.datasets["power"]
+    for g in ("types", "ablation", "seeds"):
+        for r in GRIDS[g].datasets:
+            loaded.datasets[r.name] = dataclasses.replace(ds, name=r.name)
+    loaded.missing.clear()
+    text = build_section(loaded, root_arg="ROOT", img_dir=tmp_path, img_rel="img", command="test",
+                         date="today", gallery=False, repo=REPO)
+    assert "Not computed yet" not in text
+    t2 = text.split("### Table 2")[1].split("### Table 3")[0]
+    assert "| power | allegro | 1 / 0 / 0 | 4 |" in t2 and "| power | **all hands pooled** |" in t2
+    t3 = text.split("### Table 3")[1].split("### Table 4")[0]
+    for label in ("GraspQP + MALA", "DexGraspNet + MALA*", "TDG + MALA*"):
+        assert f"| {label} | allegro | 1 / 0 / 0 | 4 |" in t3
+    assert "GraspQP + MALA* (power grid's units) | allegro | 0 / 0 / 0 | 0 |" in t3  # not its objects
+    t4 = text.split("### Table 4")[1].split("### Table 5")[0]
+    assert "| GraspQP | primitive:box | allegro |" in t4 and "| — | — | — | — | — |" in t4  # 4 < 32 seeds
+    for name in ("results_rigid_ugr_ablation.png", "results_rigid_seeds.png"):
+        assert 0 < (tmp_path / name).stat().st_size < 300_000
 
 
 # ------------------------------------------------------------------ the script
@@ -268,15 +313,15 @@ def test_cost_projection_arithmetic():
     measured = {h: float(i + 1) for i, h in enumerate(("allegro", "shadow", "ability", "robotiq_2f140",
                                                          "robotiq_3f", "leap", "robotiq_2f85"))}
     p = project(power, measured, 1500, REPO)
-    assert (p.n_units, p.n_grasps) == (147, 2352)
-    assert p.core_seconds == pytest.approx(21 * 16 * sum(measured.values()))
+    assert (p.n_units, p.n_grasps) == (147, 147 * 8)
+    assert p.core_seconds == pytest.approx(21 * 8 * sum(measured.values()))
     assert p.wall_hours(2) == pytest.approx(p.core_seconds / 2 / 3600)
     assert p.wall_hours(10_000) == pytest.approx(p.core_seconds / 147 / 3600)  # at most one core per unit
     paper = project(GRIDS["paper"].datasets[0], {"shadow": 2.0}, 1500, REPO)  # one hand measured: the mean for all
     assert (paper.n_units, paper.n_grasps) == (62 * 7 * 3, 62 * 7 * 3 * 32)
     assert paper.core_seconds == pytest.approx(62 * 7 * 3 * 32 * 2.0 * 7300 / 1800)
     fallback = project(power, {}, None, REPO)
-    assert fallback.core_seconds == pytest.approx(2352 * FALLBACK_SECONDS_PER_GRASP * 1800 / 7300
+    assert fallback.core_seconds == pytest.approx(147 * 8 * FALLBACK_SECONDS_PER_GRASP * 1800 / 7300
                                                   + 147 * RAY_SECONDS_PER_UNIT)
 
 

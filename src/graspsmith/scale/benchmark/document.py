@@ -25,6 +25,7 @@ from graspsmith.scale.benchmark.grids import (
     ABLATION_HANDS,
     GRIDS,
     Grid,
+    config_differences,
     read_object_list,
 )
 from graspsmith.scale.benchmark.pool import pooled, set_entropies
@@ -124,9 +125,9 @@ def measured_cost(ds: DatasetData | None) -> tuple[dict[str, float], int | None]
     return out, int(ds.config["base"]["mala"]["n_steps"])
 
 
-def _provenance(loaded: Loaded, root_arg: str) -> str:
+def _provenance(loaded: Loaded, root_arg: str, repo: str | Path) -> str:
     log = read_log(loaded.root)
-    rows = []
+    rows, notes = [], []
     for g in GRIDS.values():
         for r in g.datasets:
             ds = loaded.datasets.get(r.name)
@@ -135,6 +136,9 @@ def _provenance(loaded: Loaded, root_arg: str) -> str:
                 if g.runnable:
                     rows.append([g.name, r.name, f"`{cmd}`", "not computed", "", "", ""])
                 continue
+            diff = config_differences(r, ds.config, repo)
+            if diff:
+                notes.append(f"- **`{r.name}` on disk was not made by the command above**: " + "; ".join(diff))
             start, end, span = _span(ds)
             n = {s: len(ds.with_status(s)) for s in ("evaluated", "failed", "pending")}
             ran = log.get(r.name, {})
@@ -142,8 +146,9 @@ def _provenance(loaded: Loaded, root_arg: str) -> str:
                     "—" if span is None else f"{hms(span)} (first unit to last report)")
             rows.append([g.name, r.name, f"`{cmd}`", f"{n['evaluated']} / {n['failed']} / {n['pending']}",
                          f"{start or '—'} to {end or '—'}", wall, versions(ds)])
-    return T.markdown_table(["grid", "dataset", "command", "units eval / failed / pending", "dates", "wall time",
-                  "versions"], rows)
+    table = T.markdown_table(["grid", "dataset", "command", "units eval / failed / pending", "dates",
+                              "wall time", "versions"], rows)
+    return table + ("\n\n" + "\n".join(notes) if notes else "")
 
 
 def _img(rel_dir: str, path: Path) -> str:
@@ -184,7 +189,7 @@ def build_section(loaded: Loaded, *, root_arg: str, img_dir: Path, img_rel: str,
         "not flattering. UGR = unique successful grasps / generated grasps (docs/metrics.md); "
         "H = mean joint entropy over the sets with a success [nats]; D = mean per-grasp maximum "
         "penetration [mm].", "",
-        "### Provenance", "", _provenance(loaded, root_arg), "",
+        "### Provenance", "", _provenance(loaded, root_arg, repo), "",
     ]
     if "power" in L:
         ds = L["power"]

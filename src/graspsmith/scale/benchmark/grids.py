@@ -37,6 +37,9 @@ ABLATION_HANDS = ("allegro", "shadow")
 SEED_PREFIXES = (32, 64, 128, 256, 512)
 
 PROTOCOLS = "graspqp,dexgraspbench"
+#: Grasps per (object, hand, grasp type) of the small grids (power, types, ablation), each one
+#: batch, one unit: the budget the power grid is computed with on the 2 cores here.
+SMALL_GRASPS = 8
 SMALL_OBJECTS = "benchmarks/grids/small_objects.txt"
 SMALL7_OBJECTS = "benchmarks/grids/small7_objects.txt"
 SEEDS_OBJECTS = "benchmarks/grids/seeds_objects.txt"
@@ -93,31 +96,31 @@ class Grid:
 
 
 def _common(objects: str, hands: tuple[str, ...], types: str, grasps: int, steps: int,
-            per_unit: int | None = None, batch: int = 16, extra: tuple[str, ...] = ()) -> tuple[str, ...]:
+            per_unit: int | None = None, batch: int | None = None, extra: tuple[str, ...] = ()) -> tuple[str, ...]:
     return ("--objects", objects, "--hands", ",".join(hands), "--grasp-types", types,
             "--grasps-per-object", str(grasps), "--grasps-per-unit", str(per_unit or grasps),
-            "--batch-size", str(batch), "--steps", str(steps), "--seed", "0", *extra,
+            "--batch-size", str(batch or grasps), "--steps", str(steps), "--seed", "0", *extra,
             "--evaluate", "--protocols", PROTOCOLS)
 
 
 GRIDS: dict[str, Grid] = {g.name: g for g in (
     Grid("power", "Table 1: power grasps, every hand, the small grid's 21 objects", (
-        DatasetRun("power", "GraspQP + MALA*", _common(SMALL_OBJECTS, POWER_HANDS, "power", 16, 1500)),)),
+        DatasetRun("power", "GraspQP + MALA*", _common(SMALL_OBJECTS, POWER_HANDS, "power", SMALL_GRASPS, 1500)),)),
     Grid("types", "Table 2: precision and pinch grasps, 7 objects", (
         DatasetRun("types", "GraspQP + MALA*",
-                   _common(SMALL7_OBJECTS, TYPES_HANDS, "precision,pinch", 16, 1500)),)),
+                   _common(SMALL7_OBJECTS, TYPES_HANDS, "precision,pinch", SMALL_GRASPS, 1500)),)),
     Grid("ablation", "Table 3: energy and sampler ablations at the same budget, Allegro and Shadow, 7 objects", (
         DatasetRun("ablation_mala", "GraspQP + MALA",
-                   _common(SMALL7_OBJECTS, ABLATION_HANDS, "power", 16, 1500, extra=("--optimizer", "mala"))),
+                   _common(SMALL7_OBJECTS, ABLATION_HANDS, "power", SMALL_GRASPS, 1500, extra=("--optimizer", "mala"))),
         DatasetRun("ablation_dexgraspnet", "DexGraspNet + MALA*",
-                   _common(SMALL7_OBJECTS, ABLATION_HANDS, "power", 16, 1500, extra=("--energy", "dexgraspnet"))),
+                   _common(SMALL7_OBJECTS, ABLATION_HANDS, "power", SMALL_GRASPS, 1500, extra=("--energy", "dexgraspnet"))),
         DatasetRun("ablation_tdg", "TDG + MALA*",
-                   _common(SMALL7_OBJECTS, ABLATION_HANDS, "power", 16, 1500, extra=("--energy", "tdg"))))),
+                   _common(SMALL7_OBJECTS, ABLATION_HANDS, "power", SMALL_GRASPS, 1500, extra=("--energy", "tdg"))))),
     Grid("seeds", "Table 4: unique successes against seeds (32..512), Allegro and Shadow, 3 objects", (
         DatasetRun("seeds_graspqp", "GraspQP",
-                   _common(SEEDS_OBJECTS, ABLATION_HANDS, "power", 512, 1500, per_unit=64)),
+                   _common(SEEDS_OBJECTS, ABLATION_HANDS, "power", 512, 1500, per_unit=64, batch=16)),
         DatasetRun("seeds_dexgraspnet", "DexGraspNet",
-                   _common(SEEDS_OBJECTS, ABLATION_HANDS, "power", 512, 1500, per_unit=64,
+                   _common(SEEDS_OBJECTS, ABLATION_HANDS, "power", 512, 1500, per_unit=64, batch=16,
                            extra=("--energy", "dexgraspnet"))))),
     Grid("paper", "the paper-scale grid: 62 objects x every hand x 3 types x 32 grasps x 7000 steps", (
         DatasetRun("paper", "GraspQP + MALA*",
@@ -135,6 +138,41 @@ def read_object_list(path: str | Path) -> list[str]:
         if line:
             out.append(line)
     return out
+
+
+def config_differences(run: DatasetRun, config: dict, repo: str | Path = ".") -> list[str]:
+    """What the dataset configuration ``config`` (its ``run.json``) has that ``run``'s command
+    would not make: ``["grasps_per_object: 8 (command: 16)", ...]``; empty when they agree.
+
+    Compares the objects, hands, grasp types, grasps per object and unit, batch size, steps,
+    seed, force-closure energy, optimizer and protocols (what the grids vary).
+    """
+    a = run.arg
+    objects = Path(repo) / (a("--objects") or "")
+    expected = {
+        "objects": read_object_list(objects) if objects.is_file() else None,
+        "hands": (a("--hands") or "").split(","),
+        "grasp_types": (a("--grasp-types") or "power").split(","),
+        "grasps_per_object": int(a("--grasps-per-object") or 32),
+        "grasps_per_unit": int(a("--grasps-per-unit") or 32),
+        "batch_size": int(a("--batch-size") or 32),
+        "n_steps": int(a("--steps") or 7000),
+        "seed": int(a("--seed") or 0),
+        "energy": a("--energy") or "graspqp",
+        "adaptive_temperature": (a("--optimizer") or "mala_star") != "mala",
+        "protocols": (a("--protocols") or "graspqp").split(","),
+    }
+    base = config.get("base", {})
+    got = {
+        "objects": config.get("objects"), "hands": config.get("hands"),
+        "grasp_types": config.get("grasp_types"), "grasps_per_object": config.get("grasps_per_object"),
+        "grasps_per_unit": config.get("grasps_per_unit"), "batch_size": base.get("batch_size"),
+        "n_steps": base.get("mala", {}).get("n_steps"), "seed": base.get("seed"),
+        "energy": base.get("energy", {}).get("force_closure", {}).get("variant"),
+        "adaptive_temperature": base.get("mala", {}).get("adaptive_temperature"),
+        "protocols": [p.get("name") for p in config.get("evaluation", {}).get("protocols", [])],
+    }
+    return [f"{k}: {got[k]} (command: {v})" for k, v in expected.items() if v is not None and got[k] != v]
 
 
 def select_grids(names: str) -> list[Grid]:
@@ -158,4 +196,5 @@ def steps_of(run: DatasetRun) -> int:
 
 
 __all__ = ["ABLATION_HANDS", "GRIDS", "PAPER_HANDS", "POWER_HANDS", "SEED_PREFIXES", "TYPES_HANDS",
-           "DatasetRun", "Grid", "read_object_list", "select_grids", "steps_of"]
+           "SMALL_GRASPS", "DatasetRun", "Grid", "config_differences", "read_object_list",
+           "select_grids", "steps_of"]

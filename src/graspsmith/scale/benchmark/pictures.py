@@ -118,11 +118,15 @@ def plot_seed_curves(curves: Mapping[str, Mapping[str, Mapping[int, int | None]]
             ns = sorted(n for n, v in by_n.items() if len(v) == n_sets)  # every object has it
             if ns:
                 ax.plot(ns, [np.mean(by_n[n]) for n in ns], marker="o", label=f"{label}, {hand}")
+    if not ax.lines:
+        ax.text(0.5, 0.5, "no prefix evaluated on every object yet", ha="center", va="center",
+                transform=ax.transAxes)
     ax.set_xscale("log", base=2)
     ax.set_xlabel("seeds per object (nested prefixes)")
     ax.set_ylabel("unique successful grasps (mean over objects)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
+    if ax.lines:
+        ax.legend(fontsize=7)
     if title:
         ax.set_title(title, fontsize=9)
     fig.tight_layout()
