@@ -12,6 +12,14 @@ REPO = Path(__file__).resolve().parents[2]
 HANDS = ("robotiq_2f85", "allegro")
 
 
+def dataset_args(objects: Path) -> list[str]:
+    """The tiny dataset's ``rigid dataset`` arguments, without ``--out``."""
+    return ["--objects", str(objects), "--hands", ",".join(HANDS), "--grasp-types", "power",
+            "--grasps-per-object", "4", "--grasps-per-unit", "4", "--batch-size", "4", "--steps", "20",
+            "--refine-steps", "2", "--seed", "0", "--evaluate", "--protocols", "graspqp,dexgraspbench",
+            "--workers", "2", "--no-progress"]
+
+
 @pytest.fixture(scope="session")
 def bench_root(tmp_path_factory) -> Path:
     """``ROOT`` holding the dataset ``ROOT/power`` (2 units, evaluated under both protocols)."""
@@ -22,12 +30,14 @@ def bench_root(tmp_path_factory) -> Path:
     objs = tmp / "objects.txt"
     objs.write_text("primitive:box\n")
     root = tmp / "ROOT"
-    args = ["rigid", "dataset", "--objects", str(objs), "--hands", ",".join(HANDS), "--grasp-types", "power",
-            "--grasps-per-object", "4", "--grasps-per-unit", "4", "--batch-size", "4", "--steps", "20",
-            "--refine-steps", "2", "--seed", "0", "--evaluate", "--protocols", "graspqp,dexgraspbench",
-            "--out", str(root / "power"), "--workers", "2", "--no-progress"]
-    assert main(args) == 0
+    assert main(["rigid", "dataset", *dataset_args(objs), "--out", str(root / "power")]) == 0
     return root
+
+
+@pytest.fixture(scope="session")
+def tiny_args():
+    """:func:`dataset_args`, for the tests that rerun the tiny dataset's command."""
+    return dataset_args
 
 
 @pytest.fixture(scope="session")

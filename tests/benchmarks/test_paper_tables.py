@@ -234,6 +234,25 @@ def test_every_table_builds_from_datasets_on_disk(bench_root, tmp_path):
 # ------------------------------------------------------------------ the script
 
 
+@pytest.mark.slow  # the 2-unit dataset: ~1-8 min on 2 shared cores, once per session
+def test_runner_resumes_a_computed_grid_and_logs_it(bench_root, tiny_args):
+    """``run_grids`` runs the dataset's command as a subprocess: on a computed dataset it
+    computes nothing (no Ray started), exits 0 and records its wall time in the log."""
+    from graspsmith.scale.benchmark.document import read_log
+    from graspsmith.scale.benchmark.grids import DatasetRun, Grid
+    from graspsmith.scale.benchmark.run import run_grids
+
+    before = {p: p.stat().st_mtime_ns for p in (bench_root / "power").rglob("*.json")}
+    grid = Grid("tiny", "the test dataset", (DatasetRun("power", "tiny", tuple(tiny_args(bench_root.parent / "objects.txt"))),))
+    (out,) = run_grids([grid], str(bench_root), cwd=REPO)
+    assert out.returncode == 0 and out.wall_s > 0
+    log = read_log(bench_root)
+    assert log["power"]["returncode"] == 0 and log["power"]["invocations"] == 1
+    assert log["power"]["wall_s"] == pytest.approx(out.wall_s)
+    assert {p: p.stat().st_mtime_ns for p in (bench_root / "power").rglob("*.json")} == before
+    (bench_root / "benchmark_log.json").unlink()  # the other tests read the dataset as computed
+
+
 def test_dry_run_prints_the_power_command_exactly(paper_tables, capsys):
     assert paper_tables.main(["--grids", "power,paper", "--root", "ROOT", "--dry-run"]) == 0
     out = capsys.readouterr().out.splitlines()

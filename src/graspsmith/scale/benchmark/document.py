@@ -9,6 +9,7 @@ pictures and the failed units. A grid whose datasets are not on disk is reported
 from __future__ import annotations
 
 import json
+import math
 import os
 import platform
 from collections.abc import Sequence
@@ -202,7 +203,14 @@ def build_section(loaded: Loaded, *, root_arg: str, img_dir: Path, img_rel: str,
         ent = {h: set_entropies([u for u in ds.units if u.hand == h], "graspqp", lim) for h in hands}
         p2 = P.plot_entropy_histograms(ent, img_dir / "results_rigid_entropy_power.png",
                                        title="power grasps: H per set (graspqp successes)")
-        parts += ["### Table 1: power grasps per hand", "", T.table_power(ds, lim), "",
+        m = int(ds.config.get("grasps_per_object", 0))
+        cap = (f"With {m} grasps per set H is at most ln {m} = {math.log(m):.2f} nats (docs/metrics.md), so "
+               "H is comparable between our rows, not with the paper's H from larger sets. " if m > 1 else "")
+        parts += ["### Table 1: power grasps per hand", "",
+                  "Units: evaluated / failed / pending. Objects: the sets with at least one graspqp "
+                  f"success of the evaluated ones (the per-object spread). {cap}The paper's columns are "
+                  "the GraspQP paper's Table 1 (Isaac Lab, 12 contacts); its \"Robotiq 2F\" is the 2F-140.", "",
+                  T.table_power(ds, lim), "",
                   _img(img_rel, p1), "", _img(img_rel, p2), "", T.failed_units(ds), ""]
     else:
         parts += ["### Table 1: power grasps per hand", "", "Not computed yet (dataset `power` missing).", ""]

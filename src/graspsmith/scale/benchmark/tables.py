@@ -17,7 +17,7 @@ from graspsmith.scale.benchmark.pool import Pooled, pooled, seed_curve
 from graspsmith.stats import format_rate
 
 #: The GraspQP paper's Table 1 (Isaac Lab, 12 contacts, power): hand -> (UGR, H) for GraspQP
-#: and for DexGraspNet (../shared/MISSION.md). Its "Robotiq 2F" is the 2F-140.
+#: and for DexGraspNet (the project brief's reference numbers). Its "Robotiq 2F" is the 2F-140.
 PAPER_POWER: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {
     "allegro": ((0.76, 3.6), (0.66, 3.5)),
     "shadow": ((0.63, 3.5), (0.35, 2.9)),
