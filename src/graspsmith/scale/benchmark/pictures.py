@@ -6,38 +6,22 @@
 * :func:`plot_seed_curves`: unique successes against the number of seeds, one line per
   energy and hand (mean over the objects);
 * :func:`plot_entropy_histograms`: the per-set joint entropy H of each hand.
+
+Figures are made and saved with the rigid plots' helpers (pyplot on the Agg backend; an
+atomic 100-dpi PNG, the figure closed).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from graspsmith.data.atomic import atomic_path
 from graspsmith.errors import ShapeError
+from graspsmith.rigid.evaluate.plots import _mpl as _plt
+from graspsmith.rigid.evaluate.plots import _savefig as _save
 from graspsmith.scale.benchmark.pool import Pooled
-
-
-def _plt() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig: Any, path: str | Path) -> Path:
-    plt = _plt()
-    try:
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, format="png", dpi=100)
-    finally:
-        plt.close(fig)
-    return Path(path)
 
 
 def plot_rates(series: Mapping[str, Mapping[str, Pooled]], path: str | Path, *, what: str = "ugr",
