@@ -140,6 +140,7 @@ def main() -> None:
                 n_s = sum(rows[i]["success"] for i in ids)
                 agree = sum(rows[i]["success"] == ext[i]["success"] for i in ids)
                 res["ours"][proto] = {
+                    "n_success": n_s, "n": len(ids), "n_agree": agree,
                     "rate": format_rate(n_s, len(ids)) if ids else None,
                     "any_axis_rate": format_rate(sum(rows[i]["success_any_axis"] for i in ids), len(ids)) if ids else None,
                     "D_mm_mean": float(np.mean([rows[i]["max_penetration_mm"] for i in ids])) if ids else None,
@@ -182,12 +183,10 @@ def _pooled(results: list[dict], format_rate) -> None:
         pen = float(np.mean([g["ho_pene_mm"] for g in ext])) if ext else float("nan")
         cells = []
         for proto in ("graspqp", "dexgraspbench"):
-            num = [tuple(map(int, r["ours"][proto]["rate"].split("(")[1].split(")")[0].split("/")))
-                   for r in rs if r.get("ours", {}).get(proto, {}).get("rate")]
-            cells.append(format_rate(sum(a for a, _ in num), sum(b for _, b in num)) if num else "-")
-        agree = [tuple(map(int, r["ours"]["dexgraspbench"]["agree_with_external"].split("/")))
-                 for r in rs if r.get("ours", {}).get("dexgraspbench")]
-        ag = f"{sum(a for a, _ in agree)}/{sum(b for _, b in agree)}" if agree else "-"
+            ours = [r["ours"][proto] for r in rs if r.get("ours", {}).get(proto, {}).get("n")]
+            cells.append(format_rate(sum(o["n_success"] for o in ours), sum(o["n"] for o in ours)) if ours else "-")
+        dgb = [r["ours"]["dexgraspbench"] for r in rs if r.get("ours", {}).get("dexgraspbench")]
+        ag = f"{sum(o['n_agree'] for o in dgb)}/{sum(o['n'] for o in dgb)}" if dgb else "-"
         print(f"| {h} | {len(rs)} | {len(ext)} | {format_rate(n_ok, len(ext)) if ext else '-'} | {pen:.2f} | "
               f"{cells[0]} | {cells[1]} | {ag} |")
 

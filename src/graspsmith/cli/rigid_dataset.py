@@ -123,10 +123,11 @@ def _dataset(args: argparse.Namespace) -> int:
     workers = None if args.ray_address else workers_arg(args.workers)
     if args.steps < 0:
         raise ConfigError(f"--steps must be >= 0, got {args.steps}")
+    from graspsmith.rigid.evaluate.evaluate_cfg import PROTOCOLS
+
     names = _split(args.protocols)
-    known = ("graspqp", "dexgraspbench")
-    if not names or any(n not in known for n in names) or len(set(names)) != len(names):
-        raise ConfigError(f"--protocols must name some of {known} once each, got {args.protocols!r}")
+    if not names or any(n not in PROTOCOLS for n in names) or len(set(names)) != len(names):
+        raise ConfigError(f"--protocols must name some of {PROTOCOLS} once each, got {args.protocols!r}")
 
     from tqdm import tqdm
 
