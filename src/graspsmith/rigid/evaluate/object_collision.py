@@ -5,14 +5,21 @@ decomposition. A mesh whose convex hull adds less than ``convex_tolerance`` of i
 used as its own hull (one piece). Otherwise CoACD (``coacd`` on PyPI) decomposes it; the
 pieces are cached on disk under a key of the mesh content, the scale and the threshold, and
 their deviation from the mesh is measured and reported.
+
+Processes that need the same decomposition at once (the units of one object in a
+``rigid dataset`` run, one per hand) take an exclusive ``flock`` on ``<key>.lock`` in the
+cache: the first decomposes, the others wait and then read its result, so a slow CoACD
+run (minutes on some scanned objects) is paid once, not once per worker.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import logging
 import os
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -117,16 +124,59 @@ def convex_decomposition(mesh: trimesh.Trimesh, threshold: float = 0.03,
     cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     key = _key(mesh, threshold, convex_tolerance)
     path = cache / f"{key}.npz"
-    if path.exists():
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                n = int(z["n"])
-                pieces = tuple((z[f"v{k}"], z[f"f{k}"]) for k in range(n))
-                info = json.loads(str(z["info"]))
-            return ConvexDecomposition(pieces, info["method"], info["deviation_mean_mm"],
-                                       info["deviation_max_mm"], info["volume_ratio"])
-        except Exception as exc:  # a damaged cache entry is recomputed
-            log.warning("convex cache %s unreadable (%s); recomputing", path, exc)
+    cached = _load(path)
+    if cached is not None:
+        return cached
+    with _key_lock(cache / f"{key}.lock"):
+        cached = _load(path)  # another process may have made it while this one waited
+        if cached is not None:
+            return cached
+        out = _decompose(mesh, threshold, convex_tolerance)
+        _store(path, out)
+    return out
+
+
+def _load(path: Path) -> ConvexDecomposition | None:
+    """The cached decomposition at ``path``; None when absent or unreadable."""
+    if not path.exists():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            n = int(z["n"])
+            pieces = tuple((z[f"v{k}"], z[f"f{k}"]) for k in range(n))
+            info = json.loads(str(z["info"]))
+        return ConvexDecomposition(pieces, info["method"], info["deviation_mean_mm"],
+                                   info["deviation_max_mm"], info["volume_ratio"])
+    except Exception as exc:  # a damaged cache entry is recomputed
+        log.warning("convex cache %s unreadable (%s); recomputing", path, exc)
+        return None
+
+
+@contextlib.contextmanager
+def _key_lock(path: Path) -> Iterator[None]:
+    """Exclusive ``flock`` on ``path`` (created) for one cache key, across processes.
+
+    Where the cache folder cannot be written (read-only) or the platform has no ``fcntl``,
+    the decomposition runs unlocked: concurrent processes then only repeat the work.
+    """
+    try:
+        import fcntl
+
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+    except (ImportError, OSError) as exc:
+        log.debug("convex cache lock %s unavailable (%s); decomposing unlocked", path, exc)
+        yield
+        return
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # closing the descriptor releases the lock
+
+
+def _decompose(mesh: trimesh.Trimesh, threshold: float, convex_tolerance: float) -> ConvexDecomposition:
+    """The uncached decomposition (see :func:`convex_decomposition`)."""
     hull = mesh.convex_hull
     vol = float(abs(mesh.volume)) if mesh.is_volume else float(hull.volume)
     if hull.volume <= vol * (1.0 + convex_tolerance):
@@ -152,9 +202,7 @@ def convex_decomposition(mesh: trimesh.Trimesh, threshold: float = 0.03,
         method = "coacd"
     dmean, dmax = _deviation(mesh, pieces)
     vsum = sum(trimesh.Trimesh(v, f, process=False).convex_hull.volume for v, f in pieces)
-    out = ConvexDecomposition(pieces, method, dmean, dmax, float(vsum / max(vol, 1e-18)))
-    _store(path, out)
-    return out
+    return ConvexDecomposition(pieces, method, dmean, dmax, float(vsum / max(vol, 1e-18)))
 
 
 def _store(path: Path, dec: ConvexDecomposition) -> None:
