@@ -124,3 +124,19 @@ def test_corrupt_checkpoint_restarts_its_batch_with_one_line(tmp_path, caplog):
     res = synthesize(CFG, out=out)
     for key in ("translation", "joint_values", "contact_indices"):
         np.testing.assert_array_equal(getattr(res.grasps, key), getattr(ref, key), err_msg=key)
+
+
+def test_a_finished_run_resumed_again_leaves_its_grasp_file_untouched(tmp_path):
+    # A dataset unit killed during its evaluation runs `synthesize` again: the finished
+    # grasps.h5 must keep its bytes, or the evaluation recorded against its SHA-256 conflicts.
+    import hashlib
+    import time
+
+    out = tmp_path / "run"
+    synthesize(CFG, out=out)
+    before = hashlib.sha256((out / "grasps.h5").read_bytes()).hexdigest()
+    time.sleep(1.1)  # a rewrite would carry a later created_utc
+    res = synthesize(CFG, out=out)
+    assert res.batches_computed == 0 and res.batches_reused == 2
+    assert hashlib.sha256((out / "grasps.h5").read_bytes()).hexdigest() == before
+    assert res.grasps.n_grasps == 6

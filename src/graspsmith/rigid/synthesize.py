@@ -372,9 +372,31 @@ def _synthesize_batches(cfg: SynthesisCfg, syn: GraspSynthesizer, run_dir: Path 
     merged = concat_grasp_sets(sets, seed=cfg.seed) if len(sets) > 1 else sets[0]
     if merged.n_grasps > cfg.num_grasps:
         merged = _first(merged, cfg.num_grasps)
-    if run_dir is not None:
+    if run_dir is not None and (todo or not _merged_on_disk(run_dir / "grasps.h5", merged)):
         write_grasp_set(run_dir / "grasps.h5", merged, syn.meta())
     return SynthesisResult(merged, run_dir, len(todo), reused, time.perf_counter() - t0)
+
+
+def _merged_on_disk(path: Path, merged: GraspSet) -> bool:
+    """Whether ``path`` already holds the intact merged result of these batches.
+
+    A finished run resumed again (e.g. a dataset unit killed during its evaluation) leaves
+    its ``grasps.h5`` as it is: rewriting it would change its bytes (``created_utc``) and so
+    the SHA-256 that the unit's evaluation report was recorded against.
+    """
+    if not path.exists():
+        return False
+    try:
+        verify_file(meta_path_for(path), required=False)
+        verify_file(path, required=False)
+        stored = read_grasp_set(path, require_checksum=True)
+    except StoreError as exc:
+        log.warning("%s; the merged grasps are written again", exc)
+        return False
+    return (stored.n_grasps == merged.n_grasps
+            and np.array_equal(stored.grasp_ids, merged.grasp_ids)
+            and np.array_equal(stored.joint_values, merged.joint_values)
+            and np.array_equal(stored.translation, merged.translation))
 
 
 #: With ``workers > 1``, workers report progress every this many steps.
