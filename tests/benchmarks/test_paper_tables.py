@@ -150,11 +150,12 @@ def test_section_reports_missing_grids_and_replaces_its_markers(bench_root, tmp_
 
     loaded = load(bench_root)
     assert loaded.missing == {"types": ["types"], "ablation": ["ablation_mala", "ablation_dexgraspnet", "ablation_tdg"],
-                              "seeds": ["seeds_graspqp", "seeds_dexgraspnet"]}
+                              "budget": ["budget_7000"], "seeds": ["seeds_graspqp", "seeds_dexgraspnet"]}
     img = tmp_path / "img"
     text = build_section(loaded, root_arg="ROOT", img_dir=img, img_rel="img", command="test", date="today",
                          gallery=False)
     assert "Not computed yet (dataset `types` missing)" in text
+    assert "Not computed yet (dataset `budget_7000` missing)" in text
     assert "ablation_mala, ablation_dexgraspnet, ablation_tdg missing" in text
     assert "| types | types | `python3 -m graspsmith rigid dataset" in text and "| not computed |" in text
     assert "any of the six pushes held" in text and "Failed units of `power`: none." in text
@@ -212,13 +213,16 @@ def test_every_table_builds_from_datasets_on_disk(bench_root, tmp_path):
 
     loaded = load(bench_root)
     ds = loaded.datasets["power"]
-    for g in ("types", "ablation", "seeds"):
+    for g in ("types", "ablation", "budget", "seeds"):
         for r in GRIDS[g].datasets:
             loaded.datasets[r.name] = dataclasses.replace(ds, name=r.name)
     loaded.missing.clear()
     text = build_section(loaded, root_arg="ROOT", img_dir=tmp_path, img_rel="img", command="test",
                          date="today", gallery=False, repo=REPO)
     assert "Not computed yet" not in text
+    t1b = text.split("### Table 1b")[1].split("### Table 2")[0]
+    assert "| GraspQP + MALA*, 1500 steps (power grid's units) | allegro | 0 / 0 / 0 | 0 |" in t1b  # not its objects
+    assert "| GraspQP + MALA*, 7000 steps | allegro | 1 / 0 / 0 | 4 |" in t1b
     t2 = text.split("### Table 2")[1].split("### Table 3")[0]
     assert "| power | allegro | 1 / 0 / 0 | 4 |" in t2 and "| power | **all hands pooled** |" in t2
     t3 = text.split("### Table 3")[1].split("### Table 4")[0]

@@ -24,6 +24,7 @@ from graspsmith.scale.benchmark.collect import DatasetData, joint_limits, read_d
 from graspsmith.scale.benchmark.cost import hms, project
 from graspsmith.scale.benchmark.grids import (
     ABLATION_HANDS,
+    BUDGET_HANDS,
     GRIDS,
     Grid,
     config_differences,
@@ -156,6 +157,21 @@ def _img(rel_dir: str, path: Path) -> str:
     return f"![{path.stem}]({rel_dir}/{path.name})"
 
 
+def _budget_part(L: dict, lim, repo) -> list[str]:
+    """Table 1b: the power grid's 1500-step units against the budget grid's 7000 on the same objects."""
+    run = GRIDS["budget"].datasets[0]
+    head = ["### Table 1b: the optimisation budget (1500 against 7000 MALA* steps)", "",
+            "The hands whose strict UGR fell below the paper's in Table 1, run again with the CLI's "
+            "default 7000 steps (the paper's budget) on the same 7 objects and seed; the 1500-step rows "
+            "are the power grid's units of those objects. Everything else is equal.", ""]
+    if run.name not in L:
+        return head + [f"Not computed yet (dataset `{run.name}` missing).", ""]
+    objs = read_object_list(Path(repo) / (run.arg("--objects") or ""))
+    rows = ([("GraspQP + MALA*, 1500 steps (power grid's units)", L["power"], objs)] if "power" in L else [])
+    rows.append((run.label, L[run.name], None))
+    return head + [T.table_ablation(rows, lim, BUDGET_HANDS), "", T.failed_units(L[run.name]), ""]
+
+
 def build_section(loaded: Loaded, *, root_arg: str, img_dir: Path, img_rel: str, command: str,
                   date: str, gallery: bool = True, repo: str | Path = ".") -> str:
     """The Markdown of the section (without the markers); writes its pictures into ``img_dir``.
@@ -214,6 +230,7 @@ def build_section(loaded: Loaded, *, root_arg: str, img_dir: Path, img_rel: str,
                   _img(img_rel, p1), "", _img(img_rel, p2), "", T.failed_units(ds), ""]
     else:
         parts += ["### Table 1: power grasps per hand", "", "Not computed yet (dataset `power` missing).", ""]
+    parts += _budget_part(L, lim, repo)
     if "types" in L:
         parts += ["### Table 2: precision and pinch", "", T.table_types(L["types"], lim), "",
                   T.failed_units(L["types"]), ""]

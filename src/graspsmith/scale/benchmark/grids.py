@@ -12,7 +12,8 @@ directory), derived from ``docs/objects.md``'s rule:
 
 Grids: ``power`` (Table 1), ``types`` (Table 2: precision and pinch), ``ablation`` (Table 3:
 plain MALA, DexGraspNet energy, TDG energy; the GraspQP + MALA* row is the power grid's units
-on the same objects), ``seeds`` (Table 4: 512 seeds per set, GraspQP against DexGraspNet
+on the same objects), ``budget`` (Table 1b: the hands below the paper at 7000 steps against
+the power grid's 1500 on the same 7 objects), ``seeds`` (Table 4: 512 seeds per set, GraspQP against DexGraspNet
 energy, read as nested prefixes) and ``paper`` (the paper-scale grid, never run here: only its
 projected cost is reported).
 """
@@ -33,6 +34,10 @@ POWER_HANDS = ("allegro", "shadow", "ability", "robotiq_2f140", "robotiq_3f", "l
 TYPES_HANDS = ("allegro", "shadow", "leap", "ability", "robotiq_3f", "robotiq_2f85", "robotiq_2f140")
 #: Hands of the ablation and seed grids (the paper's two dexterous hands).
 ABLATION_HANDS = ("allegro", "shadow")
+#: Hands of the budget grid: those whose strict UGR on the power grid (1500 steps) fell below
+#: the paper's, run again at the CLI's default 7000 steps on the same 7 objects, to separate
+#: the optimisation budget from the rest of the shortfall.
+BUDGET_HANDS = ("allegro", "robotiq_3f", "robotiq_2f140")
 #: Nested seed prefixes of the seed-efficiency curve.
 SEED_PREFIXES = (32, 64, 128, 256, 512)
 
@@ -116,6 +121,9 @@ GRIDS: dict[str, Grid] = {g.name: g for g in (
                    _common(SMALL7_OBJECTS, ABLATION_HANDS, "power", SMALL_GRASPS, 1500, extra=("--energy", "dexgraspnet"))),
         DatasetRun("ablation_tdg", "TDG + MALA*",
                    _common(SMALL7_OBJECTS, ABLATION_HANDS, "power", SMALL_GRASPS, 1500, extra=("--energy", "tdg"))))),
+    Grid("budget", "Table 1b: the optimisation budget: the hands below the paper at 7000 steps, 7 objects", (
+        DatasetRun("budget_7000", "GraspQP + MALA*, 7000 steps",
+                   _common(SMALL7_OBJECTS, BUDGET_HANDS, "power", SMALL_GRASPS, 7000)),)),
     Grid("seeds", "Table 4: unique successes against seeds (32..512), Allegro and Shadow, 3 objects", (
         DatasetRun("seeds_graspqp", "GraspQP",
                    _common(SEEDS_OBJECTS, ABLATION_HANDS, "power", 512, 1500, per_unit=64, batch=16)),
@@ -195,6 +203,6 @@ def steps_of(run: DatasetRun) -> int:
     return int(run.arg("--steps") or 7000)
 
 
-__all__ = ["ABLATION_HANDS", "GRIDS", "PAPER_HANDS", "POWER_HANDS", "SEED_PREFIXES", "TYPES_HANDS",
+__all__ = ["ABLATION_HANDS", "BUDGET_HANDS", "GRIDS", "PAPER_HANDS", "POWER_HANDS", "SEED_PREFIXES", "TYPES_HANDS",
            "SMALL_GRASPS", "DatasetRun", "Grid", "config_differences", "read_object_list",
            "select_grids", "steps_of"]
