@@ -15,13 +15,27 @@ second, dense phase follows for the grasps whose D is still above ``cfg.target_d
 same descent with the gauge's dense penetration energy added
 (:meth:`~graspsmith.rigid.penetration_depth.PenetrationGauge.energy`), for
 ``cfg.dense_steps`` steps. Each phase keeps a grasp's new state only if that phase's
-objective went down. Deterministic: no randomness.
+objective went down.
+
+A descent cannot free a link that a thin part of the object passes through (a cup wall or a
+banana through a gripper's finger, a clamp's jaw through its pad): the depths of the samples
+on either side of the part pull the link in opposite directions, and the summed depth stays
+flat while the part crosses the link, so the gradient is zero while the link is millimetres
+deep (the Robotiq 2F-140's small-grid D of 2.2 mm came from such grasps; docs/results_rigid.md).
+So a grasp whose D is still above ``cfg.target_depth`` after the dense phase is *released*:
+the dense objective is evaluated along the hand's own way out, its joints opened towards
+``hand.open_q`` by the fractions :data:`RELEASE_OPENING` combined with the root backed off
+along the palm's approach axis by :data:`RELEASE_RETREAT`; the grasp moves to the grid point
+of lowest objective (its own state included, so the objective never rises), and from there
+the dense descent runs again. A grasp that never goes above ``target_depth`` is not touched.
+Deterministic: no randomness.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 import torch
 
@@ -30,7 +44,15 @@ from graspsmith.rigid.optimize.refine_cfg import RefineCfg
 from graspsmith.rigid.penetration_depth import PenetrationGauge
 from graspsmith.rigid.pose import HandPose
 
+if TYPE_CHECKING:
+    from graspsmith.hands.model import HandModel
+
 Objective = Callable[[HandPose, torch.Tensor], torch.Tensor]
+
+#: Fractions of the way from a stuck grasp's joints to the hand's open pose, tried by the release.
+RELEASE_OPENING = (0.0, 0.25, 0.5, 0.75, 1.0)
+#: Distances [m] the release backs a stuck grasp's root off along the palm's approach axis.
+RELEASE_RETREAT = (0.0, 0.004, 0.008, 0.016)
 
 
 def refinement_energy(energy: GraspEnergy, cfg: RefineCfg) -> GraspEnergy:
@@ -116,7 +138,51 @@ def refine(energy: GraspEnergy, pose: HandPose, contact_idx: torch.Tensor, froze
     x = x.clone()
     x[rows] = _descend(dense, x[rows], contact_idx[rows], frozen_dims, cfg.dense_steps, cfg.learning_rate, None,
                         energy.hand.clamp)
+    p = HandPose.from_flat(x[rows])
+    stuck = rows[torch.as_tensor(g(p.translation, p.rotation, p.q) > cfg.target_depth, device=x.device)]
+    if stuck.numel() == 0:
+        return HandPose.from_flat(x)
+    released, moved = release(dense, x[stuck], contact_idx[stuck], frozen_dims, energy.hand)
+    rows = stuck[moved]
+    if rows.numel():
+        x[rows] = _descend(dense, released[moved], contact_idx[rows], frozen_dims, cfg.dense_steps,
+                            cfg.learning_rate, None, energy.hand.clamp)
     return HandPose.from_flat(x)
 
 
-__all__ = ["refine", "refinement_energy"]
+def release(objective: Objective, x0: torch.Tensor, contact_idx: torch.Tensor, frozen_dims: torch.Tensor,
+            hand: HandModel) -> tuple[torch.Tensor, torch.Tensor]:
+    """Move stuck grasps along the hand's way out to the lowest objective (module docstring).
+
+    Args:
+        objective: the dense phase's objective.
+        x0: (B, 9 + D) flat poses.
+        contact_idx: (B, C) their contact indices.
+        frozen_dims: (9 + D,) bool entries of the flat pose that do not move.
+        hand: the :class:`~graspsmith.hands.HandModel` (its ``open_q``, palm frame, limits).
+    Returns:
+        ``(x, moved)``: (B, 9 + D) the poses of lowest objective on the grid of
+        :data:`RELEASE_OPENING` x :data:`RELEASE_RETREAT` (``x0`` where none is lower), and
+        (B,) bool rows that moved.
+    """
+    k = HandPose.ROOT_SIZE
+    with torch.no_grad():
+        p0 = HandPose.from_flat(x0)
+        _, approach, _ = hand.palm_frame(hand.forward_kinematics(p0.translation, p0.rotation, p0.q))
+        opening = (hand.open_q.to(x0) - x0[:, k:]).masked_fill(frozen_dims[k:], 0.0)  # (B, D)
+        best, best_value = x0, objective(p0, contact_idx)
+        for t in RELEASE_OPENING:
+            for s in RELEASE_RETREAT:
+                if t == 0.0 and s == 0.0:
+                    continue
+                x = x0.clone()
+                x[:, :3] = x0[:, :3] - s * approach
+                x[:, k:] = hand.clamp(x0[:, k:] + t * opening)
+                value = objective(HandPose.from_flat(x), contact_idx)
+                lower = torch.isfinite(value) & (value < best_value)
+                best = torch.where(lower.unsqueeze(-1), x, best)
+                best_value = torch.where(lower, value, best_value)
+    return best, (best != x0).any(-1)
+
+
+__all__ = ["RELEASE_OPENING", "RELEASE_RETREAT", "refine", "refinement_energy", "release"]
