@@ -47,3 +47,34 @@ def test_release_frees_a_finger_the_object_passes_through(stuck):
     d1 = float(gauge(out.translation, out.rotation, out.q)[0])
     assert d1 < 1e-3, f"D {d0 * 1e3:.2f} mm -> {d1 * 1e3:.2f} mm"
     assert float(hand.limit_violation(out.q).max()) <= 0.0
+
+
+#: A grid grasp the release alone would push deeper (robotiq_2f140 on ycb:052_extra_large_clamp,
+#: seed 0, grasp 4: the clamp's jaw through a pad; its lowest-objective release went from 4.7 to 6.9 mm).
+CLAMP_T = [-0.03144145384430885, 0.006207995116710663, -0.20692723989486694]
+CLAMP_QUAT = [0.02254992537200451, -0.8743636012077332, -0.4847472012042999, -1.723242166917771e-05]
+CLAMP_Q = [0.2663576602935791]
+CLAMP_CONTACTS = [25, 38, 17, 8, 33, 7, 38, 42, 12, 9, 18, 33]
+
+
+def test_a_release_that_would_deepen_the_grasp_is_not_kept(monkeypatch):
+    import graspsmith.rigid.optimize.refine as refine_mod
+
+    hand = load_hand("robotiq_2f140", tensor_cfg=F32)
+    obj = load_object("ycb:052_extra_large_clamp", tensor_cfg=F32)
+    R = quat_to_matrix(torch.tensor([CLAMP_QUAT]))
+    pose = HandPose(torch.tensor([CLAMP_T]), matrix_to_rot6d(R), torch.tensor([CLAMP_Q]))
+    idx = torch.tensor([CLAMP_CONTACTS])
+    gauge = PenetrationGauge(hand, obj, n_object_samples=8000)
+    frozen = HandPose.frozen_dims(torch.zeros(hand.n_dof, dtype=torch.bool))
+    cfg = RefineCfg(n_steps=5, dense_steps=20)
+
+    def depth(p):
+        return float(gauge(p.translation, p.rotation, p.q)[0])
+
+    guarded = depth(refine(GraspEnergy(hand, obj), pose, idx, frozen, cfg, gauge=gauge))
+    # the same refinement with the release switched off: the dense phase's own result
+    monkeypatch.setattr(refine_mod, "release", lambda obj_, x0, *a: (x0, torch.zeros(len(x0), dtype=torch.bool)))
+    dense_only = depth(refine(GraspEnergy(hand, obj), pose, idx, frozen, cfg, gauge=gauge))
+    assert dense_only > 1e-3  # the jaw stays through the pad either way
+    assert guarded <= dense_only + 1e-7, f"release kept at {guarded * 1e3:.2f} mm > {dense_only * 1e3:.2f} mm"

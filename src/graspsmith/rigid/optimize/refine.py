@@ -27,7 +27,9 @@ the dense objective is evaluated along the hand's own way out, its joints opened
 ``hand.open_q`` by the fractions :data:`RELEASE_OPENING` combined with the root backed off
 along the palm's approach axis by :data:`RELEASE_RETREAT`; the grasp moves to the grid point
 of lowest objective (its own state included, so the objective never rises), and from there
-the dense descent runs again. A grasp that never goes above ``target_depth`` is not touched.
+the dense descent runs again. The released state is kept only where the gauge's D fell (the
+objective weighs surface samples, D is the deepest point, and on a clamp's jaw through a pad
+the two disagree). A grasp that never goes above ``target_depth`` is not touched.
 Deterministic: no randomness.
 """
 
@@ -145,8 +147,14 @@ def refine(energy: GraspEnergy, pose: HandPose, contact_idx: torch.Tensor, froze
     released, moved = release(dense, x[stuck], contact_idx[stuck], frozen_dims, energy.hand)
     rows = stuck[moved]
     if rows.numel():
-        x[rows] = _descend(dense, released[moved], contact_idx[rows], frozen_dims, cfg.dense_steps,
-                            cfg.learning_rate, None, energy.hand.clamp)
+        before = x[rows].clone()
+        after = _descend(dense, released[moved], contact_idx[rows], frozen_dims, cfg.dense_steps,
+                         cfg.learning_rate, None, energy.hand.clamp)
+        pb, pa = HandPose.from_flat(before), HandPose.from_flat(after)
+        # the objective is the surface-sample energy, D the gauge's: keep a release only where D fell
+        deeper = torch.as_tensor(g(pa.translation, pa.rotation, pa.q) >= g(pb.translation, pb.rotation, pb.q),
+                                 device=x.device)
+        x[rows] = torch.where(deeper.unsqueeze(-1), before, after)
     return HandPose.from_flat(x)
 
 
