@@ -39,7 +39,9 @@ def main() -> None:
             name = f"pca (threshold {mc.get('threshold')})"
         elif name == "gnn":
             name = (f"gnn {mc.get('model', '')}" + (" + screen" if mc.get("screen") else "")
-                    + (" + adjacent pairing" if mc.get("pair") == "adjacent" else ""))
+                    + (" + adjacent pairing" if mc.get("pair") == "adjacent" else "")
+                    + (f" on key calls (NMS {mc['key_nms']} m)" if mc.get("key_nms") is not None
+                       else ""))
 
         def f(x):
             return "n/a" if x is None else f"{x:.2f}"

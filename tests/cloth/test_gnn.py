@@ -288,6 +288,34 @@ def test_adjacent_pair_prefers_a_grasp_near_the_adjacent_corner_to_the_diagonal_
     assert {(cands + [b])[ab[0]], (cands + [b])[ab[1]]} == {a, b}
 
 
+def test_camera_adjacent_pair_avoids_the_diagonal_by_straight_distance():
+    """Camera only (``state`` None): straight distances between the nodes, band (0, 0.85 m).
+    C1 and its diagonal corner C3 (0.99 m apart) are the two best nodes; arm 1 goes to the
+    accepted node near the adjacent corner C2 instead, as along the mesh."""
+    from graspsmith.cloth.estimate.pairing import ADJACENT_GEODESIC, adjacent_pair
+
+    st = flat_state(make_cloth("towel", resolution=15))
+    rv, cl = st.asset.rest_vertices, st.asset.clusters
+    corner = {k: int(np.asarray(v)[np.argmax(np.linalg.norm(rv[np.asarray(v), :2], axis=1))])
+              for k, v in cl.items()}
+    a, b, c = corner["C1"], corner["C2"], corner["C3"]
+    near_b = int(np.argmin(np.linalg.norm(rv[:, :2] - (rv[b, :2] + 0.08 * (rv[a, :2] - rv[b, :2])
+                                                        / 0.7), axis=1)))
+    g = mesh_graph(st.vertices, st.asset.faces)  # positions only: nothing along the mesh is used
+    key = np.zeros(len(rv))
+    for ids in cl.values():
+        key[np.asarray(ids)] = 1.0
+    gr = np.zeros(len(rv))
+    gr[[a, c, near_b]] = [1.0, 0.95, 0.05]
+    cands = [(a, None), (c, None), (near_b, None)]
+    ab = adjacent_pair(None, g, cands, gr, key, ADJACENT_GEODESIC["towel"], 0.2)
+    assert ab is not None and {cands[ab[0]][0], cands[ab[1]][0]} == {a, near_b}
+    # with the suppressed calls only (one per corner), the same pair
+    calls = np.array([corner[k] for k in sorted(corner)])
+    ab = adjacent_pair(None, g, cands, gr, key, ADJACENT_GEODESIC["towel"], 0.2, calls=calls)
+    assert ab is not None and {cands[ab[0]][0], cands[ab[1]][0]} == {a, near_b}
+
+
 def test_adjacent_pair_is_none_without_a_key_vertex_in_the_band():
     """Only C1's own cluster is called key: nothing lies 0.45-0.85 m from a candidate."""
     from graspsmith.cloth.estimate.pairing import ADJACENT_GEODESIC, adjacent_pair
@@ -414,8 +442,12 @@ def test_point_cloud_model_screens_on_the_camera_view(tiny_model, tmp_path):
     g = predict_grasps(est, state=s.state, point_cloud=s.point_cloud, screen_gripper=grip)
     view = DepthView.from_cloud(s.point_cloud)
     assert [camera_screen(view, p, grip) for p in g.poses] == ["", ""]
-    with pytest.raises(ConfigError, match="adjacent pairing"):
-        predict_grasps(est, state=s.state, point_cloud=s.point_cloud, pair="adjacent")
+    for nms in (None, 0.1):  # camera-only adjacent pairing: no mesh needed
+        r = predict_grasps(est, point_cloud=s.point_cloud, pair="adjacent", key_nms=nms)
+        d = np.linalg.norm(r.positions[r.nodes[0], :2] - r.positions[r.nodes[1], :2])
+        assert d >= 0.2 - 1e-9
+    with pytest.raises(ConfigError, match="key_nms"):
+        predict_grasps(est, point_cloud=s.point_cloud, key_nms=0.1)
 
 
 def test_point_cloud_model_of_the_old_feature_set_is_refused(tiny_model, tmp_path):

@@ -122,3 +122,37 @@ def test_evaluate_gnn_runs_without_a_model(tmp_path):
     assert run["model"] == str(MODELS_DIR / "towel_pointcloud.pt")
     assert run["model_sha256"] == sha256_file(MODELS_DIR / "towel_pointcloud.pt")
     assert json.loads((out / "metrics.json").read_text())["n_records"] == 1
+
+
+def test_key_nms_pairs_the_camera_model_and_is_recorded_only_when_given(capsys):
+    """``--key-nms`` with ``--pair adjacent`` (camera model: straight distances) gives two grasps
+    on suppressed key calls and appears in the settings; absent, the settings (and so an
+    evaluation's fingerprint) are as before; without ``--pair adjacent`` it is refused."""
+    from graspsmith.cloth.estimate.gnn import predict_grasps
+    from graspsmith.cloth.methods import method_settings
+    from graspsmith.cloth.methods.gnn import GNNMethod
+    from graspsmith.errors import ConfigError
+
+    base = ["cloth", "predict", "--sample", "towel"]
+    assert cli_main(base) == 0
+    assert "key_nms" not in json.loads(capsys.readouterr().out)["settings"]
+    assert cli_main([*base, "--pair", "adjacent", "--key-nms", "0.1"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["settings"]["key_nms"] == 0.1 and out["settings"]["pair"] == "adjacent"
+    s = read_sample(BUNDLED_DIR / "towel.h5")
+    est = load_model(shipped_model("towel", "pointcloud"))
+    r = predict_grasps(est, state=s.state, point_cloud=s.point_cloud, pair="adjacent", key_nms=0.1)
+    np.testing.assert_allclose([g["position"] for g in out["grasps"]],
+                               [p.position for p in r.poses])
+    d = np.linalg.norm(r.positions[r.nodes[0], :2] - r.positions[r.nodes[1], :2])
+    assert d >= 0.2 - 1e-9
+    for rc_args, msg in (([*base, "--key-nms", "0.1"], "needs --pair adjacent"),
+                         ([*base, "--pair", "adjacent", "--key-nms", "-1"], "radius"),
+                         ([*base, "--method", "pca", "--key-nms", "0.1"], "--key-nms")):
+        assert cli_main(rc_args) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and msg in err[0], err
+    with pytest.raises(ConfigError, match="key_nms"):
+        predict_grasps(est, state=s.state, point_cloud=s.point_cloud, key_nms=0.1)
+    assert "key_nms" not in method_settings(GNNMethod(cloth_type="towel"))
+    assert method_settings(GNNMethod(cloth_type="towel", pair="adjacent", key_nms=0.05))["key_nms"] == 0.05

@@ -393,22 +393,25 @@ def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: flo
         screen_top: nodes considered by screening and pairing (None:
             :data:`SCREEN_TOP` of the model's input mode).
         pair: ``"separation"``: arm 0 the best node, arm 1 the best node at least
-            ``min_separation`` away; ``"adjacent"`` (mesh mode): arm 0 on a key cluster,
+            ``min_separation`` away; ``"adjacent"``: arm 0 on a key cluster,
             arm 1 on one at a distance along the mesh in :data:`ADJACENT_GEODESIC` (towels:
             two corners sharing an edge, since pulling them apart opens the towel and a
             diagonal pair does not; T-shirt: the two shoulders or the two hem corners), or
             as near it as an accepted grasp gets (:func:`~graspsmith.cloth.estimate.pairing.adjacent_pair`), among the
-            ``screen_top`` best nodes; else as ``"separation"``.
+            ``screen_top`` best nodes; else as ``"separation"``. A point-cloud model
+            (camera only) measures straight distances between its nodes and keeps only
+            the band's upper end (:mod:`~graspsmith.cloth.estimate.pairing`).
         key_nms: adjacent pairing only: pair on the key calls left by non-maximum
-            suppression within this geodesic radius [m], at most as many as the cloth type
+            suppression within this radius [m] (along the mesh for a mesh model, straight
+            for a point-cloud one), at most as many as the cloth type
             has key clusters (4 towel, 6 T-shirt; the rule ``topk`` of
             ``benchmarks/cloth_key_precision.py`` with 0.1 m,
             :func:`~graspsmith.cloth.estimate.key_calls.suppress_calls`); None: on every
             node with ``key > 0.5``.
     Raises:
         ModelFileError: the state is of another cloth type than the model's.
-        ConfigError: adjacent pairing without a mesh-mode model and state, mesh screening
-            without the state.
+        ConfigError: adjacent pairing of a mesh-mode model without the state, ``key_nms``
+            without adjacent pairing or negative, mesh screening without the state.
         EstimateInputError and friends: unusable mesh / cloud.
     """
     if state is not None and state.asset.cloth_type != est.cloth_type:
@@ -416,8 +419,11 @@ def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: flo
                              f"{state.asset.cloth_type!r}")
     if pair not in PAIR_RULES:
         raise ConfigError(f"pair must be one of {PAIR_RULES}, got {pair!r}")
-    if pair == "adjacent" and (est.input_mode != "mesh" or state is None):
-        raise ConfigError("adjacent pairing needs a mesh-mode model and the cloth state")
+    if pair == "adjacent" and est.input_mode == "mesh" and state is None:
+        raise ConfigError("adjacent pairing of a mesh-mode model needs the cloth state")
+    if key_nms is not None and (pair != "adjacent" or not key_nms >= 0):
+        raise ConfigError(f"key_nms needs pair='adjacent' and a radius >= 0 [m], got "
+                          f"key_nms={key_nms!r} with pair={pair!r}")
     if screen_gripper is not None and est.input_mode == "mesh" and state is None:
         raise ConfigError("collision screening of a mesh-mode model needs the cloth state")
     if screen_top is None:
@@ -460,7 +466,8 @@ def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: flo
                 nodes, poses = [i0, i1], [p0, _pose_at(g, i1, d[i1], table_z, grasp_depth)]
     band = ADJACENT_GEODESIC.get(est.cloth_type)
     if pair == "adjacent" and band is not None and len(cands) >= 2:
-        key = 1.0 - prob[:, est.groups.index("G_none")]  # (V,) P(key-cluster vertex)
+        key = 1.0 - prob[:, est.groups.index("G_none")]  # (N,) P(key-cluster node)
+        on_mesh = state if est.input_mode == "mesh" else None  # None: camera only
         calls = None
         if key_nms is not None:
             from graspsmith.cloth.assets import cluster_key_points
@@ -471,9 +478,9 @@ def predict_grasps(est: GNNEstimator, state=None, point_cloud=None, table_z: flo
             )
 
             c = key_calls(key)
-            calls = suppress_calls(key, c, call_distances(g, c, state), key_nms,
+            calls = suppress_calls(key, c, call_distances(g, c, on_mesh), key_nms,
                                    top_k=len(cluster_key_points(est.cloth_type)))
-        ab = adjacent_pair(state, g, cands, gr, key, band, min_separation, calls=calls)
+        ab = adjacent_pair(on_mesh, g, cands, gr, key, band, min_separation, calls=calls)
         if ab is not None:
             ia, ib = ab
             nodes, poses = [int(cands[ia][0]), int(cands[ib][0])], [cands[ia][1], cands[ib][1]]

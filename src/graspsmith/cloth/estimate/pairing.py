@@ -1,5 +1,12 @@
-"""Pairing the two grasps of a mesh-mode GNN by key clusters that open the cloth
-(``predict_grasps(pair="adjacent")``, :mod:`~graspsmith.cloth.estimate.gnn`)."""
+"""Pairing the two grasps of a GNN by key clusters that open the cloth
+(``predict_grasps(pair="adjacent")``, :mod:`~graspsmith.cloth.estimate.gnn`).
+
+A mesh-mode model measures distances along the deformed mesh (:func:`mesh_geodesics`). A
+point-cloud model sees no mesh; it measures straight distances between its graph's nodes
+(camera only), and since a straight distance is never longer than the distance along the
+cloth, it keeps only the band's upper end: a pair of key calls farther apart than that
+cannot share an edge (a towel's diagonal, 0.99 m when spread), a nearer one may.
+"""
 
 from __future__ import annotations
 
@@ -47,7 +54,7 @@ ADJACENT_SIGMA = 0.05
 def adjacent_pair(state, g: NodeGraph, cands: list, gr: np.ndarray, key: np.ndarray,
                    band: tuple[float, float], min_separation: float,
                    calls: np.ndarray | None = None) -> tuple[int, int] | None:
-    """Indices into ``cands`` of the pair for ``pair="adjacent"`` (mesh mode), or None.
+    """Indices into ``cands`` of the pair for ``pair="adjacent"``, or None.
 
     Arm ``a`` should hold a corner and arm ``b`` a corner that shares an edge with it (T-shirt:
     a shoulder and the other shoulder, or a hem corner and the other one), or, when
@@ -60,14 +67,20 @@ def adjacent_pair(state, g: NodeGraph, cands: list, gr: np.ndarray, key: np.ndar
     lies in ``band``; ``geo`` is the distance along
     the deformed mesh, ``sigma`` :data:`ADJACENT_SIGMA`. ``A`` is 1 when ``b`` is on such a
     corner and falls off as it lies farther from it. None when no key vertex is in ``band``
-    of any candidate.
+    of any candidate. ``state`` None (a point-cloud graph, camera only): ``geo`` is the
+    straight distance between the graph's nodes and the band is ``(0, band[1])`` (module
+    docstring).
     """
     ids = np.array([i for i, _ in cands])
-    geo = mesh_geodesics(state, g.vertex_ids[ids])  # (C, V), over the mesh's vertices
-    kv = np.flatnonzero(key > 0.5) if calls is None else np.asarray(calls, np.int64)  # node = vertex
+    kv = np.flatnonzero(key > 0.5) if calls is None else np.asarray(calls, np.int64)
     if len(kv) == 0:
         return None
-    gk = geo[:, g.vertex_ids[kv]]  # (C, K)
+    if state is not None:  # a mesh graph: node = vertex
+        gk = mesh_geodesics(state, g.vertex_ids[ids])[:, g.vertex_ids[kv]]  # (C, K)
+    else:
+        p = np.asarray(g.positions, np.float64)
+        gk = np.linalg.norm(p[ids, None, :] - p[None, kv, :], axis=-1)  # (C, K)
+        band = (0.0, float(band[1]))
     in_band = (gk >= band[0]) & (gk <= band[1])  # key vertex k is adjacent-corner-like for a
     near = key[kv][None, :] * np.exp(-gk / ADJACENT_SIGMA)  # (C, K): b near key vertex k
     # A[a, b] = max_k in_band[a, k] * near[b, k]

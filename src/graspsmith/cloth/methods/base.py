@@ -143,13 +143,20 @@ def has_second_grasp(method: object) -> bool:
     return callable(getattr(method, "propose_second", None))
 
 
+#: Field metadata key of :func:`method_settings`: leave the field out while it is None.
+OMIT_IF_NONE = "omit_if_none"
+
+
 def method_settings(method: object) -> dict:
     """A method's settings as plain JSON values: its dataclass fields of type int, float,
     str, bool, None or tuple (as a list); ``{"name": ...}`` for a method that is no
-    dataclass. Recorded in an evaluation's ``run.json`` and printed by ``cloth predict``."""
+    dataclass. Recorded in an evaluation's ``run.json`` and printed by ``cloth predict``.
+    A field declared with ``metadata={OMIT_IF_NONE: True}`` is left out while it is None,
+    so a setting added later keeps the reports made before it (their fingerprints) valid."""
     if not is_dataclass(method):
         return {"name": getattr(method, "name", "")}
-    d = {f.name: getattr(method, f.name) for f in fields(method)}
+    d = {f.name: getattr(method, f.name) for f in fields(method)
+         if not (f.metadata.get(OMIT_IF_NONE) and getattr(method, f.name) is None)}
     return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()
             if isinstance(v, (int, float, str, bool, tuple, type(None)))}
 
@@ -165,6 +172,7 @@ __all__ = [
     "GraspMethod",
     "GraspProposal",
     "HeldGrip",
+    "OMIT_IF_NONE",
     "Observation",
     "SecondGrasp",
     "has_second_grasp",

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from graspsmith.cloth.methods.base import GraspProposal, Observation
+from graspsmith.cloth.methods.base import OMIT_IF_NONE, GraspProposal, Observation
 from graspsmith.cloth.methods.options import MIN_SEPARATION
 from graspsmith.cloth.methods.registry import MethodOption, register_method
 from graspsmith.errors import ConfigError
@@ -37,7 +37,12 @@ class GNNMethod:
         grasp_depth: fingertips this far below the grasped node [m].
         screen: collision-aware choice on the model's own input
             (:func:`~graspsmith.cloth.estimate.gnn.predict_grasps`): a variant, reported apart.
-        pair: how the two grasps are paired (``"separation"`` or ``"adjacent"``, mesh models).
+        pair: how the two grasps are paired (``"separation"`` or ``"adjacent"``; a
+            point-cloud model pairs by straight distances, camera only).
+        key_nms: adjacent pairing on the key calls left by non-maximum suppression within
+            this radius [m], at most one per key cluster of the cloth type (None: every
+            node with P(key) > 0.5). Only with ``pair="adjacent"``; recorded in the
+            settings only when given, so reports made without it keep their fingerprint.
         screen_top: nodes considered by screening and adjacent pairing (None: the model's
             input mode's :data:`~graspsmith.cloth.estimate.gnn.SCREEN_TOP`).
         model_sha256: the model file's SHA-256 (set on construction; recorded in the
@@ -52,6 +57,7 @@ class GNNMethod:
     screen: bool = False
     pair: str = "separation"
     screen_top: int | None = None
+    key_nms: float | None = field(default=None, metadata={OMIT_IF_NONE: True})
     name: str = field(default="gnn", init=False)
     model_sha256: str = field(default="", init=False)
     estimator: Any = field(default=None, init=False, repr=False, compare=False)
@@ -65,6 +71,12 @@ class GNNMethod:
             raise ConfigError(f"gnn input must be one of {INPUTS}, got {self.input!r}")
         if self.pair not in PAIR_RULES:
             raise ConfigError(f"gnn pair must be one of {PAIR_RULES}, got {self.pair!r}")
+        if self.key_nms is not None:
+            if self.pair != "adjacent":
+                raise ConfigError(f"--key-nms {self.key_nms} needs --pair adjacent (the pairing "
+                                  f"it sharpens), got --pair {self.pair}")
+            if not 0.0 <= self.key_nms <= 1.0:
+                raise ConfigError(f"--key-nms must be a radius in [0, 1] m, got {self.key_nms!r}")
         model = self.model
         if not model:
             if self.cloth_type is None:
@@ -75,9 +87,6 @@ class GNNMethod:
         est = load_model(model, cloth_type=self.cloth_type)
         if self.input is not None and est.input_mode != self.input:
             raise ConfigError(f"{model}: a {est.input_mode} model, not --input {self.input}")
-        if self.pair == "adjacent" and est.input_mode != "mesh":
-            raise ConfigError(f"--pair adjacent needs a mesh model; {model} reads the "
-                              f"{est.input_mode}")
         object.__setattr__(self, "estimator", est)
         if Path(model).is_file():  # part of the evaluation's fingerprint: a retrained
             object.__setattr__(self, "model_sha256", sha256_file(model))  # model is a new run
@@ -90,7 +99,7 @@ class GNNMethod:
         res = predict_grasps(est, state=obs.state, point_cloud=pc, table_z=obs.table_z,
                              min_separation=self.min_separation, grasp_depth=self.grasp_depth,
                              screen_gripper=obs.gripper if self.screen else None, pair=self.pair,
-                             screen_top=self.screen_top)
+                             screen_top=self.screen_top, key_nms=self.key_nms)
         return GraspProposal(poses=res.poses, target_vertices=res.target_vertices,
                              labels=res.labels, heat=(res.positions, res.graspability))
 
@@ -106,10 +115,14 @@ register_method(
                      help="gnn: collision-aware choice among the best nodes on the model's own "
                           "input (mesh models: the grasp checker on the mesh; point-cloud "
                           "models: free space seen by the camera)"),
-        MethodOption("--pair", "pair", str, "gnn (mesh models): pair the two grasps by "
-                     "horizontal separation (default), or prefer two key clusters that open "
-                     "the cloth (towel corners sharing an edge, the T-shirt's two shoulders or "
-                     "hem corners)", choices=("separation", "adjacent")),
+        MethodOption("--pair", "pair", str, "gnn: pair the two grasps by horizontal "
+                     "separation (default), or prefer two key clusters that open the cloth "
+                     "(towel corners sharing an edge, the T-shirt's two shoulders or hem "
+                     "corners; distances along the mesh for a mesh model, straight ones for "
+                     "a camera model)", choices=("separation", "adjacent")),
+        MethodOption("--key-nms", "key_nms", float, "gnn, with --pair adjacent: pair on the "
+                     "key calls left by non-maximum suppression within this radius [m], at "
+                     "most one per key cluster (e.g. 0.1); default: every node called key"),
         MIN_SEPARATION,
     ),
     context=("cloth_type",),
