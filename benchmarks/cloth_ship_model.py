@@ -33,7 +33,7 @@ def _heldout(reports: list[str]) -> dict | None:
                                           "both_grasps_success_rate", "coverage_mean",
                                           "coverage_median", "n_sim_failed",
                                           "without_sim_failed")}
-        out[key]["settings"] = {k: mc.get(k) for k in ("screen", "pair", "min_separation")}
+        out[key]["settings"] = {k: mc.get(k) for k in ("screen", "pair", "min_separation", "key_nms")}
     return out
 
 

@@ -124,35 +124,51 @@ def test_evaluate_gnn_runs_without_a_model(tmp_path):
     assert json.loads((out / "metrics.json").read_text())["n_records"] == 1
 
 
-def test_key_nms_pairs_the_camera_model_and_is_recorded_only_when_given(capsys):
-    """``--key-nms`` with ``--pair adjacent`` (camera model: straight distances) gives two grasps
-    on suppressed key calls and appears in the settings; absent, the settings (and so an
-    evaluation's fingerprint) are as before; without ``--pair adjacent`` it is refused."""
+def test_gnn_defaults_per_input_and_key_nms(capsys):
+    """The camera model's defaults (screen, adjacent pairing on suppressed key calls, 0.5 m)
+    are in its settings; the mesh model's are as before, with no ``key_nms`` recorded (so an
+    evaluation's fingerprint is unchanged); the old camera setting is three flags away; a
+    ``--key-nms`` without adjacent pairing is refused with one line."""
     from graspsmith.cloth.estimate.gnn import predict_grasps
+    from graspsmith.cloth.evaluate.gripper import ParallelJawGripper
     from graspsmith.cloth.methods import method_settings
-    from graspsmith.cloth.methods.gnn import GNNMethod
+    from graspsmith.cloth.methods.gnn import DEFAULTS, GNNMethod
     from graspsmith.errors import ConfigError
 
     base = ["cloth", "predict", "--sample", "towel"]
-    assert cli_main(base) == 0
-    assert "key_nms" not in json.loads(capsys.readouterr().out)["settings"]
-    assert cli_main([*base, "--pair", "adjacent", "--key-nms", "0.1"]) == 0
-    out = json.loads(capsys.readouterr().out)
-    assert out["settings"]["key_nms"] == 0.1 and out["settings"]["pair"] == "adjacent"
+
+    def settings(*extra):
+        assert cli_main([*base, *extra]) == 0
+        out = json.loads(capsys.readouterr().out)
+        return out, out["settings"]
+
+    out, cam = settings()
+    want = DEFAULTS["pointcloud"]
+    assert (cam["pair"], cam["key_nms"], cam["min_separation"], cam["screen"]) == (
+        want["pair"], want["key_nms"], want["min_separation"], want["screen"])
     s = read_sample(BUNDLED_DIR / "towel.h5")
     est = load_model(shipped_model("towel", "pointcloud"))
-    r = predict_grasps(est, state=s.state, point_cloud=s.point_cloud, pair="adjacent", key_nms=0.1)
-    np.testing.assert_allclose([g["position"] for g in out["grasps"]],
-                               [p.position for p in r.poses])
-    d = np.linalg.norm(r.positions[r.nodes[0], :2] - r.positions[r.nodes[1], :2])
-    assert d >= 0.2 - 1e-9
-    for rc_args, msg in (([*base, "--key-nms", "0.1"], "needs --pair adjacent"),
-                         ([*base, "--pair", "adjacent", "--key-nms", "-1"], "radius"),
-                         ([*base, "--method", "pca", "--key-nms", "0.1"], "--key-nms")):
-        assert cli_main(rc_args) == 2
+    r = predict_grasps(est, state=s.state, point_cloud=s.point_cloud, pair="adjacent",
+                       key_nms=want["key_nms"], min_separation=want["min_separation"],
+                       screen_gripper=ParallelJawGripper() if want["screen"] else None)
+    np.testing.assert_allclose([g["position"] for g in out["grasps"]], [p.position for p in r.poses])
+    _, mesh = settings("--input", "mesh")
+    assert "key_nms" not in mesh and "no_screen" not in mesh
+    assert (mesh["pair"], mesh["min_separation"], mesh["screen"]) == ("separation", 0.2, False)
+    _, old = settings("--no-screen", "--pair", "separation", "--min-separation", "0.2")
+    assert "key_nms" not in old and (old["pair"], old["screen"]) == ("separation", False)
+    _, nms = settings("--pair", "adjacent", "--key-nms", "0.05")
+    assert nms["key_nms"] == 0.05
+    _, every = settings("--pair", "adjacent")  # an explicit --pair: every node called key
+    assert "key_nms" not in every
+    for args, msg in ((["--pair", "separation", "--key-nms", "0.1"], "needs --pair adjacent"),
+                      (["--input", "mesh", "--key-nms", "0.1"], "needs --pair adjacent"),
+                      (["--key-nms", "-1"], "radius"),
+                      (["--screen", "--no-screen"], "--no-screen"),
+                      (["--method", "pca", "--key-nms", "0.1"], "--key-nms")):
+        assert cli_main([*base, *args]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and msg in err[0], err
     with pytest.raises(ConfigError, match="key_nms"):
         predict_grasps(est, state=s.state, point_cloud=s.point_cloud, key_nms=0.1)
-    assert "key_nms" not in method_settings(GNNMethod(cloth_type="towel"))
-    assert method_settings(GNNMethod(cloth_type="towel", pair="adjacent", key_nms=0.05))["key_nms"] == 0.05
+    assert "key_nms" not in method_settings(GNNMethod(cloth_type="towel", input="mesh"))

@@ -22,6 +22,14 @@ from graspsmith.errors import ConfigError
 
 INPUTS = ("pointcloud", "mesh")
 
+#: The settings of ``--method gnn`` that are not given, by the model's input. The camera
+#: model's were chosen on the first 24 independent towels and measured on 104
+#: (``docs/results.md``, "Independent held-out towels"); the mesh model's are the original ones.
+DEFAULTS: dict[str, dict[str, Any]] = {
+    "mesh": {"pair": "separation", "key_nms": None, "min_separation": 0.2, "screen": False},
+    "pointcloud": {"pair": "adjacent", "key_nms": 0.1, "min_separation": 0.2, "screen": True},
+}
+
 
 @dataclass(frozen=True)
 class GNNMethod:
@@ -33,16 +41,21 @@ class GNNMethod:
             with ``model`` it must match the model's input if given.
         cloth_type: the data's cloth type (refuses a model for another one; picks the
             shipped model).
-        min_separation: horizontal distance between the two grasps [m].
+        min_separation: horizontal distance between the two grasps [m] (None: the
+            model's input's :data:`DEFAULTS`).
         grasp_depth: fingertips this far below the grasped node [m].
         screen: collision-aware choice on the model's own input
-            (:func:`~graspsmith.cloth.estimate.gnn.predict_grasps`): a variant, reported apart.
+            (:func:`~graspsmith.cloth.estimate.gnn.predict_grasps`; None: :data:`DEFAULTS`).
+        no_screen: True turns a default screen off (``--no-screen``); not recorded, it only
+            sets ``screen``.
         pair: how the two grasps are paired (``"separation"`` or ``"adjacent"``; a
-            point-cloud model pairs by straight distances, camera only).
+            point-cloud model pairs by straight distances, camera only; None:
+            :data:`DEFAULTS`).
         key_nms: adjacent pairing on the key calls left by non-maximum suppression within
             this radius [m], at most one per key cluster of the cloth type (None: every
-            node with P(key) > 0.5). Only with ``pair="adjacent"``; recorded in the
-            settings only when given, so reports made without it keep their fingerprint.
+            node with P(key) > 0.5, or :data:`DEFAULTS`' when ``pair`` is not given either).
+            Only with ``pair="adjacent"``; recorded in the settings only when set, so
+            reports made before it existed keep their fingerprint.
         screen_top: nodes considered by screening and adjacent pairing (None: the model's
             input mode's :data:`~graspsmith.cloth.estimate.gnn.SCREEN_TOP`).
         model_sha256: the model file's SHA-256 (set on construction; recorded in the
@@ -52,12 +65,13 @@ class GNNMethod:
     model: str = ""
     input: str | None = None
     cloth_type: str | None = None
-    min_separation: float = 0.2
+    min_separation: float | None = None
     grasp_depth: float = 0.003
-    screen: bool = False
-    pair: str = "separation"
+    screen: bool | None = None
+    pair: str | None = None
     screen_top: int | None = None
     key_nms: float | None = field(default=None, metadata={OMIT_IF_NONE: True})
+    no_screen: bool | None = field(default=None, metadata={OMIT_IF_NONE: True})
     name: str = field(default="gnn", init=False)
     model_sha256: str = field(default="", init=False)
     estimator: Any = field(default=None, init=False, repr=False, compare=False)
@@ -69,14 +83,8 @@ class GNNMethod:
 
         if self.input is not None and self.input not in INPUTS:
             raise ConfigError(f"gnn input must be one of {INPUTS}, got {self.input!r}")
-        if self.pair not in PAIR_RULES:
+        if self.pair is not None and self.pair not in PAIR_RULES:
             raise ConfigError(f"gnn pair must be one of {PAIR_RULES}, got {self.pair!r}")
-        if self.key_nms is not None:
-            if self.pair != "adjacent":
-                raise ConfigError(f"--key-nms {self.key_nms} needs --pair adjacent (the pairing "
-                                  f"it sharpens), got --pair {self.pair}")
-            if not 0.0 <= self.key_nms <= 1.0:
-                raise ConfigError(f"--key-nms must be a radius in [0, 1] m, got {self.key_nms!r}")
         model = self.model
         if not model:
             if self.cloth_type is None:
@@ -87,18 +95,41 @@ class GNNMethod:
         est = load_model(model, cloth_type=self.cloth_type)
         if self.input is not None and est.input_mode != self.input:
             raise ConfigError(f"{model}: a {est.input_mode} model, not --input {self.input}")
+        self._resolve_defaults(DEFAULTS[est.input_mode])
         object.__setattr__(self, "estimator", est)
         if Path(model).is_file():  # part of the evaluation's fingerprint: a retrained
             object.__setattr__(self, "model_sha256", sha256_file(model))  # model is a new run
 
+    def _resolve_defaults(self, d: dict[str, Any]) -> None:
+        """Fill the settings not given from ``d`` (:data:`DEFAULTS`) and check them."""
+        if self.pair is None:
+            object.__setattr__(self, "pair", d["pair"])
+            if self.key_nms is None and self.pair == "adjacent":
+                object.__setattr__(self, "key_nms", d["key_nms"])
+        if self.no_screen:
+            if self.screen:
+                raise ConfigError("--screen and --no-screen together")
+            object.__setattr__(self, "screen", False)
+        object.__setattr__(self, "no_screen", None)  # recorded as screen only
+        for name in ("min_separation", "screen"):
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, d[name])
+        if self.key_nms is not None:
+            if self.pair != "adjacent":
+                raise ConfigError(f"--key-nms {self.key_nms} needs --pair adjacent (the pairing "
+                                  f"it sharpens), got --pair {self.pair}")
+            if not 0.0 <= self.key_nms <= 1.0:
+                raise ConfigError(f"--key-nms must be a radius in [0, 1] m, got {self.key_nms!r}")
+
     def propose(self, obs: Observation) -> GraspProposal:
         from graspsmith.cloth.estimate.gnn import predict_grasps
 
-        est = self.estimator
+        est, pair, sep = self.estimator, self.pair, self.min_separation
+        assert pair is not None and sep is not None  # resolved in __post_init__
         pc = obs.cloud() if est.input_mode == "pointcloud" else None
         res = predict_grasps(est, state=obs.state, point_cloud=pc, table_z=obs.table_z,
-                             min_separation=self.min_separation, grasp_depth=self.grasp_depth,
-                             screen_gripper=obs.gripper if self.screen else None, pair=self.pair,
+                             min_separation=sep, grasp_depth=self.grasp_depth,
+                             screen_gripper=obs.gripper if self.screen else None, pair=pair,
                              screen_top=self.screen_top, key_nms=self.key_nms)
         return GraspProposal(poses=res.poses, target_vertices=res.target_vertices,
                              labels=res.labels, heat=(res.positions, res.graspability))
@@ -114,15 +145,20 @@ register_method(
         MethodOption("--screen", "screen", is_switch=True,
                      help="gnn: collision-aware choice among the best nodes on the model's own "
                           "input (mesh models: the grasp checker on the mesh; point-cloud "
-                          "models: free space seen by the camera)"),
+                          "models: free space seen by the camera); default: on for a camera "
+                          "model, off for a mesh model"),
+        MethodOption("--no-screen", "no_screen", is_switch=True,
+                     help="gnn: no screen (a camera model screens by default)"),
         MethodOption("--pair", "pair", str, "gnn: pair the two grasps by horizontal "
-                     "separation (default), or prefer two key clusters that open the cloth "
-                     "(towel corners sharing an edge, the T-shirt's two shoulders or hem "
-                     "corners; distances along the mesh for a mesh model, straight ones for "
-                     "a camera model)", choices=("separation", "adjacent")),
+                     "separation, or prefer two key clusters that open the cloth (towel "
+                     "corners sharing an edge, the T-shirt's two shoulders or hem corners; "
+                     "distances along the mesh for a mesh model, straight ones for a camera "
+                     "model); default: adjacent for a camera model, separation for a mesh "
+                     "model", choices=("separation", "adjacent")),
         MethodOption("--key-nms", "key_nms", float, "gnn, with --pair adjacent: pair on the "
                      "key calls left by non-maximum suppression within this radius [m], at "
-                     "most one per key cluster (e.g. 0.1); default: every node called key"),
+                     "most one per key cluster; default: 0.1 for a camera model when --pair "
+                     "is not given, else every node called key"),
         MIN_SEPARATION,
     ),
     context=("cloth_type",),
