@@ -1,6 +1,7 @@
 """Grasp success and coverage of ``cloth evaluate`` reports with 95 % intervals.
 
     python benchmarks/cloth_coverage_ci.py runs/eval/pca runs/eval/gnn_pc [--first 24]
+    python benchmarks/cloth_coverage_ci.py --pool runs/eval/gnn_a runs/eval/gnn_b
 
 One markdown row per report, over its counted trials (those ``ok`` and those whose stretch
 failed in the simulator, counted as failed trials with the cloth as it lay:
@@ -10,8 +11,10 @@ and a bootstrap percentile one; the median coverage with a bootstrap percentile 
 (``--boot`` resamples of the trials, seeded); the trials that failed in the simulator by
 reason; the trials not counted (unreadable samples, other errors). ``--first N`` keeps the
 trials of the first N samples by sample id, so that reports of different lengths are
-compared on the same states. An interval is over these states, not over the cloth a
-crumple could make in general.
+compared on the same states. ``--pool`` makes one row of several reports of the same
+method settings over disjoint samples (one evaluation split over processes); other
+settings or a sample in two of them are refused. An interval is over these states, not
+over the cloth a crumple could make in general.
 """
 
 from __future__ import annotations
@@ -47,13 +50,19 @@ def intervals(cov: np.ndarray, boot: int = 10000, seed: int = 0) -> dict:
             "median_boot": tuple(float(x) for x in np.percentile(bmed, [2.5, 97.5]))}
 
 
-def report_row(report: str | Path, first: int | None = None, boot: int = 10000) -> dict:
-    """The numbers of one report (module docstring)."""
+def report_row(report: str | Path | list, first: int | None = None, boot: int = 10000) -> dict:
+    """The numbers of one report, or of a list of reports pooled (module docstring)."""
     from graspsmith.cloth.evaluate.metrics import _counted, sim_failed, sim_failure_reason
     from graspsmith.cloth.evaluate.records import TrialRecord
 
-    recs = [TrialRecord(**json.loads(x))
-            for x in (Path(report) / "trials.jsonl").read_text().splitlines() if x.strip()]
+    parts = [Path(r) for r in (report if isinstance(report, list) else [report])]
+    cfgs = [json.loads((r / "run.json").read_text())["config"] for r in parts]
+    if any(c != cfgs[0] for c in cfgs[1:]):
+        raise SystemExit(f"--pool: {[str(r) for r in parts]} differ in their settings")
+    recs = [TrialRecord(**json.loads(x)) for r in parts
+            for x in (r / "trials.jsonl").read_text().splitlines() if x.strip()]
+    if len({r.sample_id for r in recs}) != len(recs):
+        raise SystemExit(f"{[str(r) for r in parts]}: a sample evaluated twice")
     recs = sorted(recs, key=lambda r: r.sample_id)
     if first is not None:
         ids = sorted({r.sample_id for r in recs})[:first]
@@ -66,8 +75,8 @@ def report_row(report: str | Path, first: int | None = None, boot: int = 10000) 
     for r in recs:
         if sim_failed(r):
             failed[sim_failure_reason(r)] = failed.get(sim_failure_reason(r), 0) + 1
-    mc = json.loads((Path(report) / "run.json").read_text())["config"].get("method_config", {})
-    return {"report": Path(report).name, "method_config": mc, "n": len(ok),
+    mc = cfgs[0].get("method_config", {})
+    return {"report": " + ".join(r.name for r in parts), "method_config": mc, "n": len(ok),
             "n_not_counted": len(recs) - len(ok), "arms": (sum(arms), len(arms)),
             "both": (sum(both), len(both)), "sim_failed": failed,
             **(intervals(cov, boot) if len(cov) else {})}
@@ -90,12 +99,13 @@ def main() -> None:
     ap.add_argument("reports", nargs="+", help="cloth evaluate --out directories")
     ap.add_argument("--first", type=int, default=None, help="only the first N samples by id")
     ap.add_argument("--boot", type=int, default=10000, help="bootstrap resamples")
+    ap.add_argument("--pool", action="store_true", help="one row of all the reports")
     args = ap.parse_args()
     print("| report | trials | grasp success per arm [95 %] | both arms [95 %] | coverage mean "
           "[95 %: t, bootstrap] | coverage median [95 % bootstrap] | sim failed (counted) | "
           "not counted |")
     print("|---|---|---|---|---|---|---|---|")
-    for r in args.reports:
+    for r in [args.reports] if args.pool else args.reports:
         print(_fmt(report_row(r, args.first, args.boot)))
 
 
