@@ -6,7 +6,8 @@ Without a model file it uses the model shipped for the data's cloth type
 point cloud, the default, or the mesh). The model is loaded once, when the method is made,
 and refused there (one line) when it was trained for another cloth type or is of another
 format version. It never looks at the key clusters; with ``screen`` a mesh model consults
-the grasp checker on its input mesh, a point-cloud model the camera's free space.
+the grasp checker on its input mesh, a point-cloud model the camera's free space. Settings
+not given come from :data:`DEFAULTS` for the model's input.
 """
 
 from __future__ import annotations
@@ -23,8 +24,10 @@ from graspsmith.errors import ConfigError
 INPUTS = ("pointcloud", "mesh")
 
 #: The settings of ``--method gnn`` that are not given, by the model's input. The camera
-#: model's were chosen on the first 24 independent towels and measured on 104
-#: (``docs/results.md``, "Independent held-out towels"); the mesh model's are the original ones.
+#: model's (the camera screen, adjacent pairing on the key calls left by suppression within
+#: 0.1 m) were chosen on the first 24 independent towels and measured on 104
+#: (``docs/results.md``, "Independent held-out towels"; on other cloth types unmeasured);
+#: the mesh model's are the original ones, so its reports keep their fingerprints.
 DEFAULTS: dict[str, dict[str, Any]] = {
     "mesh": {"pair": "separation", "key_nms": None, "min_separation": 0.2, "screen": False},
     "pointcloud": {"pair": "adjacent", "key_nms": 0.1, "min_separation": 0.2, "screen": True},
@@ -164,4 +167,4 @@ register_method(
     context=("cloth_type",),
 )
 
-__all__ = ["INPUTS", "GNNMethod"]
+__all__ = ["DEFAULTS", "INPUTS", "GNNMethod"]
