@@ -9,6 +9,14 @@ opened along their closing direction). The joint step is the damped least-square
     dq = argmin sum_i |J_i dq - s n_i|^2 + lambda |dq|^2,   s = -depth (squeeze), +distance (pregrasp)
 
 over the joints that move for the grasp type (frozen joints stay), clipped to the limits.
+
+``StageCfg(squeeze="wrench")`` (or ``"normal"``) shapes the squeeze by the contact wrench
+instead: the joint target at which the hand model's own position actuators hold contact
+forces ``f_c`` [N], ``K dq = sum_c J_c^T f_c`` with ``K`` the actuators' joint stiffness,
+held to their force ranges (:mod:`graspsmith.rigid.squeeze_wrench`). ``wrench``: the
+force-closure QP's balanced internal forces, the weakest contact pressing ``squeeze_force``
+along its normal; ``normal``: ``squeeze_force`` along every inward normal. The pregrasp is
+the same for every rule.
 """
 
 from __future__ import annotations
@@ -22,22 +30,39 @@ from graspsmith.errors import ConfigError, ShapeError
 #: Damping of the least-squares joint step [m^2 / rad^2].
 STAGE_DAMPING = 1e-4
 
+#: The squeeze rules: a fixed depth into the object, or the actuators' force (module docstring).
+SQUEEZE_RULES = ("geometric", "normal", "wrench")
+
 
 @dataclass(frozen=True)
 class StageCfg:
     """Attributes:
-    squeeze_depth: contacts move this far into the object [m].
+    squeeze_depth: ``geometric``: contacts move this far into the object [m].
     pregrasp_distance: contacts move this far out of the object [m].
+    squeeze: the squeeze rule, one of :data:`SQUEEZE_RULES`.
+    squeeze_force: ``wrench``/``normal``: normal force the weakest (``normal``: every) contact
+        presses with under the hand model's own actuators [N]. Friction holds a disturbance ``W`` when about
+        ``C mu F >= W`` (C contacts, friction ``mu``): DexGraspBench pushes 1 N (10 x its
+        0.1 kg) at mu 0.6, so four contacts need F > 0.42 N; the default keeps a margin.
+    force_fraction: ``wrench``/``normal``: share of each actuator's force range the squeeze may use,
+        in (0, 1].
     """
 
     squeeze_depth: float = 0.01
     pregrasp_distance: float = 0.01
+    squeeze: str = "geometric"
+    squeeze_force: float = 2.0
+    force_fraction: float = 0.9
 
     def __post_init__(self) -> None:
-        for n in ("squeeze_depth", "pregrasp_distance"):
+        for n in ("squeeze_depth", "pregrasp_distance", "squeeze_force"):
             v = getattr(self, n)
             if not (v >= 0) or v == float("inf"):
                 raise ConfigError(f"{n} must be a finite number >= 0, got {v}")
+        if self.squeeze not in SQUEEZE_RULES:
+            raise ConfigError(f"squeeze must be one of {list(SQUEEZE_RULES)}, got {self.squeeze!r}")
+        if not (0 < self.force_fraction <= 1):
+            raise ConfigError(f"force_fraction must lie in (0, 1], got {self.force_fraction}")
 
 
 @dataclass(frozen=True)
@@ -87,7 +112,11 @@ def grasp_stages(hand, translation: torch.Tensor, rotation: torch.Tensor, q: tor
         contact_idx: (N, C) long candidate indices of the contacts.
         contact_normals: (N, C, 3) outward unit object normals at the contacts.
         frozen: (D,) bool joints that do not move (e.g. the unused fingers of a pinch).
-        cfg: the stage distances.
+        cfg: the stage distances and the squeeze rule.
+    Raises:
+        ShapeError: the shapes do not match.
+        HandModelError: ``squeeze="wrench"`` and the hand model's actuators cannot hold
+            joint targets (motors, unsupported transmissions; see ``squeeze_wrench``).
     """
     cfg = cfg or StageCfg()
     N, D = q.shape
@@ -102,9 +131,26 @@ def grasp_stages(hand, translation: torch.Tensor, rotation: torch.Tensor, q: tor
     A = Jf.transpose(1, 2) @ Jf + STAGE_DAMPING * torch.eye(D, dtype=torch.float64)
     step = torch.linalg.solve(A, Jf.transpose(1, 2) @ n).squeeze(-1)  # dq for s = +1 m
     qd = q.detach().double()
-    squeeze = hand.clamp(qd - cfg.squeeze_depth * step)
+    if cfg.squeeze != "geometric":
+        from graspsmith.rigid.squeeze_wrench import (
+            actuator_stiffness,
+            contact_forces,
+            coupling_jacobian,
+            wrench_offset,
+        )
+
+        stiff = actuator_stiffness(hand.mj_model, tuple(hand.joint_names), hand.name)
+        gather = contact_idx.unsqueeze(-1).expand(-1, -1, 3)
+        pts = hand.hand_points(translation.detach(), rotation.detach(), q.detach()).candidates.gather(1, gather)
+        f = contact_forces(pts.detach(), contact_normals.detach(), cfg.squeeze_force,
+                           "balanced" if cfg.squeeze == "wrench" else "normal")
+        T = coupling_jacobian(hand.coupling.full, qd)
+        dq = wrench_offset(J, f, T, stiff, cfg.force_fraction, frozen)
+        squeeze = hand.clamp(qd + dq)
+    else:
+        squeeze = hand.clamp(qd - cfg.squeeze_depth * step)
     pre = hand.clamp(qd + cfg.pregrasp_distance * step)
     return GraspStages(pre.to(q.dtype), q.detach(), squeeze.to(q.dtype))
 
 
-__all__ = ["GraspStages", "StageCfg", "contact_jacobian", "grasp_stages"]
+__all__ = ["SQUEEZE_RULES", "GraspStages", "StageCfg", "contact_jacobian", "grasp_stages"]
