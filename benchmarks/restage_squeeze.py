@@ -66,7 +66,7 @@ def restage(run: Path, out_root: Path, cfg) -> dict:
 
 def main() -> None:
     from graspsmith.errors import GraspsmithError
-    from graspsmith.rigid.stages import SQUEEZE_RULES, StageCfg
+    from graspsmith.rigid.stages import SQUEEZE_RULES, STIFFNESS_SOURCES, StageCfg
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("runs", nargs="+", type=Path, help="finished rigid generate run directories")
@@ -76,11 +76,14 @@ def main() -> None:
     ap.add_argument("--squeeze-force", type=float, default=StageCfg.squeeze_force, help="wrench: per contact [N]")
     ap.add_argument("--force-fraction", type=float, default=StageCfg.force_fraction,
                     help="wrench: share of each actuator's force range")
+    ap.add_argument("--stiffness", choices=STIFFNESS_SOURCES, default=StageCfg.stiffness,
+                    help="wrench: the model's actuators, or per joint the softer of those and the stated servo")
     ap.add_argument("--pregrasp-distance", type=float, default=StageCfg.pregrasp_distance, help="[m]")
     args = ap.parse_args()
     try:
         cfg = StageCfg(squeeze_depth=args.squeeze_depth, pregrasp_distance=args.pregrasp_distance,
-                       squeeze=args.squeeze, squeeze_force=args.squeeze_force, force_fraction=args.force_fraction)
+                       squeeze=args.squeeze, squeeze_force=args.squeeze_force, force_fraction=args.force_fraction,
+                       stiffness=args.stiffness)
         args.out.mkdir(parents=True, exist_ok=True)
         for run in args.runs:
             print(json.dumps(restage(run.resolve(), args.out.resolve(), cfg)), flush=True)

@@ -131,7 +131,7 @@ def test_shadow_tendon_stiffness_counts_both_coupled_joints():
     assert_close(K[j, j], torch.tensor(4 * stiff.k[a], dtype=f64), rtol=1e-9, atol=0)
 
 
-@pytest.mark.parametrize("kw", [{"squeeze": "firm"}, {"squeeze_force": -1.0}, {"squeeze_force": float("nan")},
+@pytest.mark.parametrize("kw", [{"squeeze": "firm"}, {"stiffness": "servo"}, {"squeeze_force": -1.0}, {"squeeze_force": float("nan")},
                                 {"force_fraction": 0.0}, {"force_fraction": 1.5}])
 def test_stage_cfg_refuses_bad_values(kw):
     with pytest.raises(ConfigError, match=next(iter(kw))):
@@ -140,3 +140,15 @@ def test_stage_cfg_refuses_bad_values(kw):
 
 def test_default_stage_rule_is_the_geometric_squeeze():
     assert StageCfg().squeeze == "geometric"
+
+
+def test_softest_takes_the_softer_of_model_and_servo_per_joint():
+    J = _planar_finger(0.05, 0.03, 0.3, 0.7)[None, None]
+    f = torch.tensor([[[0.0, -2.0, 0.0]]], dtype=f64)
+    soft = _stiff(np.eye(2), [24.0, 4.0]).softest(kp=10.0, force_limit=5.0)
+    dq = wrench_offset(J, f, torch.eye(2, dtype=f64)[None], soft)
+    assert_close(dq[0], (J[0, 0].T @ f[0, 0]) / torch.tensor([10.0, 4.0], dtype=f64), rtol=1e-12, atol=1e-15)
+    # and the servo's torque limit clips the joint it drives
+    tight = _stiff(np.eye(2), [24.0, 4.0]).softest(kp=10.0, force_limit=1e-3)
+    dq = wrench_offset(J, f, torch.eye(2, dtype=f64)[None], tight, force_fraction=1.0)
+    assert_close((10.0 * dq[0, 0]).abs(), torch.tensor(1e-3, dtype=f64), rtol=1e-12, atol=0)

@@ -31,6 +31,12 @@ actuators hold a stated normal force at every contact:
 
       K = T^T C^T diag(k) C T                                       (D, D) [N m / rad]
 
+* **Which stiffness.** ``model``: ``K`` as above. ``softest``: the hand is evaluated under
+  two actuator readings, the model's own and our stated servo (``ServoCfg``: ``kp`` per
+  independent joint, ``force_limit``), so each joint takes the softer of the two,
+  ``K_jj <- min(K_jj, kp)`` (off-diagonal terms dropped; every bundled hand's ``K`` is
+  diagonal), and the smaller force limit: the squeeze then presses at least ``F`` under
+  both (:meth:`ActuatorStiffness.softest`).
 * **Squeeze.** ``squeeze = q + dq`` with ``K dq = tau`` over the joints that move for the
   grasp type (frozen joints keep ``dq = 0``): a stiff actuator needs a small offset, a soft
   one a large one. One joint, one contact: ``dq = -F (J^T n) / kp``.
@@ -66,12 +72,25 @@ class ActuatorStiffness:
     force_limit: np.ndarray
     names: tuple[str, ...]
 
+    #: ``softest``: (kp [N m / rad], force limit [N m]) of the servo the hand is also
+    #: evaluated with; None for the model's actuators alone.
+    servo: tuple[float, float] | None = None
+
     def joint_stiffness(self, T: torch.Tensor) -> torch.Tensor:
-        """(N, J, D) coupling Jacobians -> (N, D, D) ``K = T^T C^T diag(k) C T`` (float64)."""
+        """(N, J, D) coupling Jacobians -> (N, D, D) ``K = T^T C^T diag(k) C T`` (float64);
+        with a servo, the diagonal ``min(K_jj, kp)``."""
         C = torch.as_tensor(self.C, dtype=torch.float64)
         k = torch.as_tensor(self.k, dtype=torch.float64)
         CT = C @ T.double()  # (N, nu, D)
-        return CT.transpose(1, 2) @ (k[:, None] * CT)
+        K = CT.transpose(1, 2) @ (k[:, None] * CT)
+        if self.servo is None:
+            return K
+        return torch.diag_embed(K.diagonal(dim1=1, dim2=2).clamp_max(self.servo[0]))
+
+    def softest(self, kp: float, force_limit: float) -> ActuatorStiffness:
+        """The same actuators, each joint softened to the servo ``kp`` [N m / rad] and held to
+        its ``force_limit`` [N m] as well (module docstring, ``softest``)."""
+        return ActuatorStiffness(self.C, self.k, self.force_limit, self.names, (float(kp), float(force_limit)))
 
 
 def actuator_stiffness(m, joint_names: tuple[str, ...], hand: str | None = None) -> ActuatorStiffness:
@@ -187,6 +206,11 @@ def wrench_offset(J: torch.Tensor, forces: torch.Tensor, T: torch.Tensor, stiff:
     r = torch.where(F > lim, lim / F.clamp_min(1e-300), torch.ones_like(F))  # (N, nu)
     moves = CT.abs() > 0  # (N, nu, D)
     rj = torch.where(moves, r.unsqueeze(-1), torch.ones_like(CT)).amin(dim=1)  # (N, D)
+    if stiff.servo is not None:  # the servo's torque limit on each joint too
+        kp, flim = stiff.servo
+        tj = (kp * dq).abs()
+        rj = torch.minimum(rj, torch.where(tj > force_fraction * flim, force_fraction * flim / tj.clamp_min(1e-300),
+                                           torch.ones_like(tj)))
     return dq * rj
 
 

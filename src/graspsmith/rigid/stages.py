@@ -33,6 +33,9 @@ STAGE_DAMPING = 1e-4
 #: The squeeze rules: a fixed depth into the object, or the actuators' force (module docstring).
 SQUEEZE_RULES = ("geometric", "normal", "wrench")
 
+#: Whose stiffness the wrench-shaped squeeze is sized for (``squeeze_wrench``).
+STIFFNESS_SOURCES = ("model", "softest")
+
 
 @dataclass(frozen=True)
 class StageCfg:
@@ -43,16 +46,20 @@ class StageCfg:
     squeeze_force: ``wrench``/``normal``: normal force the weakest (``normal``: every) contact
         presses with under the hand model's own actuators [N]. Friction holds a disturbance ``W`` when about
         ``C mu F >= W`` (C contacts, friction ``mu``): DexGraspBench pushes 1 N (10 x its
-        0.1 kg) at mu 0.6, so four contacts need F > 0.42 N; the default keeps a margin.
+        0.1 kg) at mu 0.6, so four contacts need F > 0.42 N; the default (1 N) keeps a margin.
     force_fraction: ``wrench``/``normal``: share of each actuator's force range the squeeze may use,
         in (0, 1].
+    stiffness: ``wrench``/``normal``: ``model``, the hand model's own actuators; ``softest``,
+        per joint the softer of those and the hand spec's stated servo (``servo`` in its
+        YAML), so the squeeze presses at least ``squeeze_force`` under both.
     """
 
     squeeze_depth: float = 0.01
     pregrasp_distance: float = 0.01
     squeeze: str = "geometric"
-    squeeze_force: float = 2.0
+    squeeze_force: float = 1.0
     force_fraction: float = 0.9
+    stiffness: str = "model"
 
     def __post_init__(self) -> None:
         for n in ("squeeze_depth", "pregrasp_distance", "squeeze_force"):
@@ -61,6 +68,8 @@ class StageCfg:
                 raise ConfigError(f"{n} must be a finite number >= 0, got {v}")
         if self.squeeze not in SQUEEZE_RULES:
             raise ConfigError(f"squeeze must be one of {list(SQUEEZE_RULES)}, got {self.squeeze!r}")
+        if self.stiffness not in STIFFNESS_SOURCES:
+            raise ConfigError(f"stiffness must be one of {list(STIFFNESS_SOURCES)}, got {self.stiffness!r}")
         if not (0 < self.force_fraction <= 1):
             raise ConfigError(f"force_fraction must lie in (0, 1], got {self.force_fraction}")
 
@@ -140,6 +149,11 @@ def grasp_stages(hand, translation: torch.Tensor, rotation: torch.Tensor, q: tor
         )
 
         stiff = actuator_stiffness(hand.mj_model, tuple(hand.joint_names), hand.name)
+        if cfg.stiffness == "softest":
+            from graspsmith.rigid.evaluate.evaluate_cfg import servo_for
+
+            servo = servo_for(hand.spec)
+            stiff = stiff.softest(servo.kp, servo.force_limit)
         gather = contact_idx.unsqueeze(-1).expand(-1, -1, 3)
         pts = hand.hand_points(translation.detach(), rotation.detach(), q.detach()).candidates.gather(1, gather)
         f = contact_forces(pts.detach(), contact_normals.detach(), cfg.squeeze_force,
@@ -153,4 +167,4 @@ def grasp_stages(hand, translation: torch.Tensor, rotation: torch.Tensor, q: tor
     return GraspStages(pre.to(q.dtype), q.detach(), squeeze.to(q.dtype))
 
 
-__all__ = ["SQUEEZE_RULES", "GraspStages", "StageCfg", "contact_jacobian", "grasp_stages"]
+__all__ = ["SQUEEZE_RULES", "STIFFNESS_SOURCES", "GraspStages", "StageCfg", "contact_jacobian", "grasp_stages"]
