@@ -152,3 +152,13 @@ def test_softest_takes_the_softer_of_model_and_servo_per_joint():
     tight = _stiff(np.eye(2), [24.0, 4.0]).softest(kp=10.0, force_limit=1e-3)
     dq = wrench_offset(J, f, torch.eye(2, dtype=f64)[None], tight, force_fraction=1.0)
     assert_close((10.0 * dq[0, 0]).abs(), torch.tensor(1e-3, dtype=f64), rtol=1e-12, atol=0)
+
+
+def test_a_default_stage_config_keeps_the_earlier_run_config():
+    """The run's config (and its resume fingerprint) of a default run is what it was before
+    the squeeze rules existed; a wrench squeeze is recorded."""
+    from graspsmith.rigid.synthesize_cfg import SynthesisCfg
+
+    assert SynthesisCfg().to_dict()["stages"] == {"squeeze_depth": 0.01, "pregrasp_distance": 0.01}
+    d = StageCfg(squeeze="wrench", stiffness="softest").to_dict()
+    assert d["squeeze"] == "wrench" and d["stiffness"] == "softest" and d["squeeze_force"] == 1.0

@@ -73,6 +73,16 @@ class StageCfg:
         if not (0 < self.force_fraction <= 1):
             raise ConfigError(f"force_fraction must lie in (0, 1], got {self.force_fraction}")
 
+    def to_dict(self) -> dict:
+        """The run's ``config["stages"]`` (and its resume fingerprint): the wrench fields appear
+        only when ``squeeze`` is not ``geometric``, so a default run's fingerprint is that of
+        earlier versions and old runs resume."""
+        d = {"squeeze_depth": self.squeeze_depth, "pregrasp_distance": self.pregrasp_distance}
+        if self.squeeze != "geometric":
+            d.update(squeeze=self.squeeze, squeeze_force=self.squeeze_force, force_fraction=self.force_fraction,
+                     stiffness=self.stiffness)
+        return d
+
 
 @dataclass(frozen=True)
 class GraspStages:

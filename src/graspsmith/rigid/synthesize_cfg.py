@@ -84,7 +84,9 @@ class SynthesisCfg:
         return -(-self.num_grasps // self.batch_size)
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        d = asdict(self)
+        d["stages"] = self.stages.to_dict()  # a default squeeze keeps earlier fingerprints
+        return d
 
 
 __all__ = ["MAX_BATCH_SIZE", "MAX_NUM_GRASPS", "SynthesisCfg", "check_plausible_size"]
