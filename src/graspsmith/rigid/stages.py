@@ -77,7 +77,7 @@ class StageCfg:
         """The run's ``config["stages"]`` (and its resume fingerprint): the wrench fields appear
         only when ``squeeze`` is not ``geometric``, so a default run's fingerprint is that of
         earlier versions and old runs resume."""
-        d = {"squeeze_depth": self.squeeze_depth, "pregrasp_distance": self.pregrasp_distance}
+        d: dict[str, float | str] = {"squeeze_depth": self.squeeze_depth, "pregrasp_distance": self.pregrasp_distance}
         if self.squeeze != "geometric":
             d.update(squeeze=self.squeeze, squeeze_force=self.squeeze_force, force_fraction=self.force_fraction,
                      stiffness=self.stiffness)
