@@ -179,6 +179,7 @@ def _decompose(mesh: trimesh.Trimesh, threshold: float, convex_tolerance: float)
     """The uncached decomposition (see :func:`convex_decomposition`)."""
     hull = mesh.convex_hull
     vol = float(abs(mesh.volume)) if mesh.is_volume else float(hull.volume)
+    pieces: tuple[tuple[np.ndarray, np.ndarray], ...]
     if hull.volume <= vol * (1.0 + convex_tolerance):
         pieces = ((np.asarray(hull.vertices, dtype=np.float64), np.asarray(hull.faces, dtype=np.int64)),)
         method = "hull"

@@ -167,7 +167,8 @@ def _budget_part(L: dict, lim, repo) -> list[str]:
     if run.name not in L:
         return head + [f"Not computed yet (dataset `{run.name}` missing).", ""]
     objs = read_object_list(Path(repo) / (run.arg("--objects") or ""))
-    rows = ([("GraspQP + MALA*, 1500 steps (power grid's units)", L["power"], objs)] if "power" in L else [])
+    rows: list[tuple[str, DatasetData, list[str] | None]] = (
+        [("GraspQP + MALA*, 1500 steps (power grid's units)", L["power"], objs)] if "power" in L else [])
     rows.append((run.label, L[run.name], None))
     return head + [T.table_ablation(rows, lim, BUDGET_HANDS), "", T.failed_units(L[run.name]), ""]
 
