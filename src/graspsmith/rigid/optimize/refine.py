@@ -141,7 +141,9 @@ def refine(energy: GraspEnergy, pose: HandPose, contact_idx: torch.Tensor, froze
     x[rows] = _descend(dense, x[rows], contact_idx[rows], frozen_dims, cfg.dense_steps, cfg.learning_rate, None,
                         energy.hand.clamp)
     p = HandPose.from_flat(x[rows])
-    stuck = rows[torch.as_tensor(g(p.translation, p.rotation, p.q) > cfg.target_depth, device=x.device)]
+    depth = torch.as_tensor(g(p.translation, p.rotation, p.q), device=x.device)
+    is_stuck = depth > cfg.target_depth
+    stuck, stuck_depth = rows[is_stuck], depth[is_stuck]
     if stuck.numel() == 0:
         return HandPose.from_flat(x)
     released, moved = release(dense, x[stuck], contact_idx[stuck], frozen_dims, energy.hand)
@@ -150,10 +152,9 @@ def refine(energy: GraspEnergy, pose: HandPose, contact_idx: torch.Tensor, froze
         before = x[rows].clone()
         after = _descend(dense, released[moved], contact_idx[rows], frozen_dims, cfg.dense_steps,
                          cfg.learning_rate, None, energy.hand.clamp)
-        pb, pa = HandPose.from_flat(before), HandPose.from_flat(after)
+        pa = HandPose.from_flat(after)
         # the objective is the surface-sample energy, D the gauge's: keep a release only where D fell
-        deeper = torch.as_tensor(g(pa.translation, pa.rotation, pa.q) >= g(pb.translation, pb.rotation, pb.q),
-                                 device=x.device)
+        deeper = torch.as_tensor(g(pa.translation, pa.rotation, pa.q), device=x.device) >= stuck_depth[moved]
         x[rows] = torch.where(deeper.unsqueeze(-1), before, after)
     return HandPose.from_flat(x)
 
