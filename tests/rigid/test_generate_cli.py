@@ -220,3 +220,24 @@ def test_bad_inputs_fail_before_torch_loads(args, needle):
     assert res.stdout.split() == ["2", "False", "False"], res
     err = res.stderr.strip().splitlines()
     assert len(err) == 1 and needle in err[0], err
+
+
+def test_squeeze_flag_reaches_the_run_config_and_stray_options_are_refused(tmp_path, capsys):
+    """``--squeeze wrench`` is recorded in the run's config (what the stored squeeze was made
+    with; the rule itself: test_squeeze_wrench.py); the wrench-only options are refused with
+    ``--squeeze geometric`` before anything is written."""
+    from graspsmith.cli.inputs import SQUEEZE_CHOICES, STIFFNESS_CHOICES
+    from graspsmith.rigid.stages import SQUEEZE_RULES, STIFFNESS_SOURCES
+
+    assert SQUEEZE_CHOICES == SQUEEZE_RULES and STIFFNESS_CHOICES == STIFFNESS_SOURCES
+    assert _run(tmp_path, "--squeeze-force", "2", out="bad") == 2
+    err = capsys.readouterr().err.strip()
+    assert "--squeeze geometric" in err and "2.0" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "bad").exists()
+    assert _run(tmp_path, "--squeeze", "wrench", "--squeeze-force", "0.5", "--stiffness", "softest",
+                out="wrench") == 0
+    capsys.readouterr()
+    stages = json.loads((tmp_path / "wrench" / "meta.json").read_text())["config"]["stages"]
+    assert stages["squeeze"] == "wrench" and stages["squeeze_force"] == 0.5 and stages["stiffness"] == "softest"
+    with h5py.File(tmp_path / "wrench" / "grasps.h5", "r") as f:
+        assert np.isfinite(f["squeeze_joint_values"][()]).all()

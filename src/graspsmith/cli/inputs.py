@@ -118,5 +118,42 @@ def force_closure_cfg(name: str):
     return makers[name]()
 
 
-__all__ = ["check_hand", "check_object", "check_out_dir", "force_closure_cfg", "grasp_type_for",
-           "workers_arg"]
+#: ``--squeeze`` and ``--stiffness`` choices: those of :mod:`graspsmith.rigid.stages` (which
+#: imports torch), repeated so the CLI can list them before any heavy import (a test keeps
+#: the two equal).
+SQUEEZE_CHOICES = ("geometric", "normal", "wrench")
+STIFFNESS_CHOICES = ("model", "softest")
+
+
+def add_squeeze_args(parser) -> None:
+    """``--squeeze``, ``--squeeze-force`` and ``--stiffness``: the stored squeeze's rule
+    (:class:`~graspsmith.rigid.stages.StageCfg`)."""
+    parser.add_argument("--squeeze", default="geometric", choices=SQUEEZE_CHOICES,
+                        help="squeeze rule: geometric (contacts 1 cm into the object, default), "
+                             "wrench (the hand model's own actuators hold the force-closure QP's "
+                             "balanced contact forces) or normal (every contact presses along its normal)")
+    parser.add_argument("--squeeze-force", type=float, default=1.0,
+                        help="wrench/normal: force of the weakest (normal: every) contact [N] (default 1)")
+    parser.add_argument("--stiffness", default="model", choices=STIFFNESS_CHOICES,
+                        help="wrench/normal: size the squeeze for the hand model's actuators (model, "
+                             "default) or per joint the softer of those and the spec's servo (softest)")
+
+
+def stage_cfg(args):
+    """The :class:`~graspsmith.rigid.stages.StageCfg` of ``add_squeeze_args``' flags.
+
+    Raises:
+        ConfigError: a flag that only the wrench/normal rules read was set with ``geometric``,
+            or a bad value (the message shows it).
+    """
+    from graspsmith.rigid.stages import StageCfg
+
+    if args.squeeze == "geometric" and (args.squeeze_force != 1.0 or args.stiffness != "model"):
+        raise ConfigError("--squeeze-force and --stiffness shape the wrench/normal squeeze; "
+                          f"got them with --squeeze geometric (--squeeze-force {args.squeeze_force}, "
+                          f"--stiffness {args.stiffness})")
+    return StageCfg(squeeze=args.squeeze, squeeze_force=args.squeeze_force, stiffness=args.stiffness)
+
+
+__all__ = ["SQUEEZE_CHOICES", "STIFFNESS_CHOICES", "add_squeeze_args", "check_hand", "check_object", "check_out_dir", "force_closure_cfg", "grasp_type_for",
+           "stage_cfg", "workers_arg"]

@@ -12,6 +12,8 @@ SMALL_BATCH = 64
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    from graspsmith.cli.inputs import add_squeeze_args
+
     parser = sub.add_parser("rigid", help="rigid-object grasp synthesis (GraspQP)")
     rsub = parser.add_subparsers(dest="rigid_command", required=True, metavar="RIGID_COMMAND")
 
@@ -38,6 +40,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--optimizer", default="mala_star", choices=["mala_star", "mala"],
                    help="mala = no adaptive temperature, no resets (ablation)")
     g.add_argument("--energy", default="graspqp", help="force-closure energy: graspqp (ours) | dexgraspnet | tdg (ablations)")
+    add_squeeze_args(g)
     g.add_argument("--dtype", default="float32", choices=["float32", "float64"])
     g.add_argument("--threads", type=int, default=None,
                    help="torch CPU threads in all (split between worker processes); default: 1 "
@@ -67,6 +70,7 @@ def _generate(args: argparse.Namespace) -> int:
         check_object,
         check_out_dir,
         grasp_type_for,
+        stage_cfg,
         workers_arg,
     )
     from graspsmith.errors import ConfigError
@@ -81,6 +85,7 @@ def _generate(args: argparse.Namespace) -> int:
         raise ConfigError(f"--steps must be >= 0, got {args.steps}")
     if args.threads is not None and args.threads < 1:
         raise ConfigError(f"--threads must be >= 1, got {args.threads}")
+    stages = stage_cfg(args)
 
     import torch
 
@@ -110,6 +115,7 @@ def _generate(args: argparse.Namespace) -> int:
         mala=mala,
         energy=GraspEnergyCfg(force_closure=force_closure_cfg(args.energy)),
         refine=RefineCfg(n_steps=args.refine_steps),
+        stages=stages,
     )
     bar = SynthesisBar(cfg.n_batches, cfg.mala.n_steps, cfg.refine.n_steps, disable=args.no_progress,
                        sampler="MALA" if args.optimizer == "mala" else "MALA*")

@@ -12,6 +12,8 @@ MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb", ".gltf")
 
 
 def register(rsub: argparse._SubParsersAction) -> None:
+    from graspsmith.cli.inputs import add_squeeze_args
+
     d = rsub.add_parser(
         "dataset",
         help="generate grasps for objects x hands x grasp types on Ray (resumable)",
@@ -38,6 +40,7 @@ def register(rsub: argparse._SubParsersAction) -> None:
                    help="mala = no adaptive temperature, no resets (ablation)")
     d.add_argument("--energy", default="graspqp",
                    help="force-closure energy: graspqp (ours) | dexgraspnet | tdg (ablations)")
+    add_squeeze_args(d)
     d.add_argument("--protocols", default="graspqp",
                    help="with --evaluate: comma-separated protocols, graspqp and/or dexgraspbench "
                         "(default graspqp)")
@@ -116,10 +119,11 @@ def _checked_inputs(args: argparse.Namespace) -> tuple[tuple[str, ...], tuple[st
 
 
 def _dataset(args: argparse.Namespace) -> int:
-    from graspsmith.cli.inputs import workers_arg
+    from graspsmith.cli.inputs import stage_cfg, workers_arg
     from graspsmith.errors import ConfigError
 
     objects, hands, grasp_types = _checked_inputs(args)
+    stages = stage_cfg(args)
     workers = None if args.ray_address else workers_arg(args.workers)
     if args.steps < 0:
         raise ConfigError(f"--steps must be >= 0, got {args.steps}")
@@ -148,7 +152,7 @@ def _dataset(args: argparse.Namespace) -> int:
         grasps_per_unit=args.grasps_per_unit,
         base=SynthesisCfg(batch_size=args.batch_size, seed=args.seed, mala=mala,
                           energy=GraspEnergyCfg(force_closure=force_closure_cfg(args.energy)),
-                          refine=RefineCfg(n_steps=args.refine_steps)),
+                          refine=RefineCfg(n_steps=args.refine_steps), stages=stages),
         evaluation=EvaluateCfg(protocols=protocols))
     bar = tqdm(total=0, desc="units", unit="unit", disable=args.no_progress, file=sys.stderr)
     failed = [0]
