@@ -182,6 +182,35 @@ def test_proposers_on_a_hanging_point_cloud(towel, corner_state):
     assert check_grasp(st, o.pose, G).success
 
 
+@pytest.mark.parametrize("input_mode", ["pointcloud", "mesh"])
+def test_gnn_second_grasp_is_its_best_node_far_from_the_held_vertex(towel, corner_state, input_mode):
+    """The shipped towel models on a hanging towel: the chosen node is at least
+    ``min_separation`` from the held vertex and no node that far scores higher; the grasp
+    is approached along the camera ray with the jaws horizontal."""
+    from graspsmith.cloth.estimate.gnn import graph_for, graspability, run_network
+    from graspsmith.cloth.methods import GNNMethod
+
+    st = corner_state
+    cam = DepthCamera(position=(0.0, -1.2, 0.7), look_at=(0.0, 0.0, 0.7))
+    pc = render_point_cloud(st.vertices, towel.faces, cam)
+    m = GNNMethod(cloth_type="towel", input=input_mode)
+    held = held_grip(st, G)
+    r = propose_second(m, Observation(st, np.random.default_rng(0), G, point_cloud=pc), held)
+    g = graph_for(m.estimator, state=st, point_cloud=pc, table_z=0.0)
+    prob, score, _ = run_network(m.estimator, g)
+    gr = graspability(m.estimator, prob, score)
+    z = r.pose.approach
+    q = r.pose.position - m.grasp_depth * z  # the grasped node
+    i = int(np.argmin(np.linalg.norm(g.positions - q, axis=1)))
+    np.testing.assert_allclose(g.positions[i], q, atol=1e-9)
+    assert g.vertex_ids[i] == r.target_vertex
+    far = np.linalg.norm(g.positions - st.vertices[held.vertex], axis=1) >= m.min_separation
+    assert far[i] and gr[i] == gr[far].max()
+    assert r.label in m.estimator.groups[1:]
+    np.testing.assert_allclose(np.cross(z, q - np.asarray(cam.position)), 0.0, atol=1e-9)
+    assert abs(r.pose.closing[2]) < 1e-9
+
+
 def test_lift_height_never_lowers_the_held_cloth():
     g = np.array([[0.0, 0.0, 1.4], [0.1, 0.0, 0.5]])
     assert hanging_lift_height(1.1, g) == pytest.approx(1.4)

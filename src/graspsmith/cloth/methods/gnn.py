@@ -16,7 +16,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from graspsmith.cloth.methods.base import OMIT_IF_NONE, GraspProposal, Observation
+import numpy as np
+
+from graspsmith.cloth.methods.base import (
+    OMIT_IF_NONE,
+    GraspProposal,
+    HeldGrip,
+    Observation,
+    SecondGrasp,
+)
 from graspsmith.cloth.methods.options import MIN_SEPARATION
 from graspsmith.cloth.methods.registry import MethodOption, register_method
 from graspsmith.errors import ConfigError
@@ -136,6 +144,32 @@ class GNNMethod:
                              screen_top=self.screen_top, key_nms=self.key_nms)
         return GraspProposal(poses=res.poses, target_vertices=res.target_vertices,
                              labels=res.labels, heat=(res.positions, res.graspability))
+
+
+    def propose_second(self, obs: Observation, held: HeldGrip) -> SecondGrasp:
+        """Arm 1's grasp on a hanging cloth: the node of highest graspability (the ranking of
+        :func:`~graspsmith.cloth.estimate.gnn.predict_grasps`) at least ``min_separation``
+        [m] from the held vertex in 3-D (the farthest node if none is), approached along the
+        camera ray with the jaws closing horizontally, as ``random`` and ``oracle`` do. The
+        model was trained on cloth lying on the table, so a hanging cloth is outside what it
+        has seen; its inputs are built as for a table state, with the data's table height
+        (docs/results.md, "Hanging cloth")."""
+        from graspsmith.cloth.estimate.gnn import graph_for, graspability, run_network
+        from graspsmith.cloth.methods.random_grasp import camera_ray_pose
+
+        est, sep = self.estimator, self.min_separation
+        assert sep is not None  # resolved in __post_init__
+        pc = obs.cloud()
+        g = graph_for(est, state=obs.state, point_cloud=pc if est.input_mode == "pointcloud" else None,
+                      table_z=obs.table_z)
+        prob, score, _ = run_network(est, g)
+        gr = graspability(est, prob, score)
+        dist = np.linalg.norm(g.positions - np.asarray(obs.state.vertices[held.vertex], np.float64), axis=1)
+        far = np.flatnonzero(dist >= sep)
+        i = int(far[np.argmax(gr[far])]) if len(far) else int(np.argmax(dist))
+        pose = camera_ray_pose(g.positions[i], np.asarray(pc.camera.position, np.float64), self.grasp_depth)
+        label = est.groups[int(np.argmax(prob[i, 1:])) + 1]
+        return SecondGrasp(pose=pose, target_vertex=int(g.vertex_ids[i]), label=label)
 
 
 register_method(
