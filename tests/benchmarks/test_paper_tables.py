@@ -150,7 +150,7 @@ def test_section_reports_missing_grids_and_replaces_its_markers(bench_root, tmp_
 
     loaded = load(bench_root)
     assert loaded.missing == {"types": ["types"], "ablation": ["ablation_mala", "ablation_dexgraspnet", "ablation_tdg"],
-                              "budget": ["budget_7000"], "seeds": ["seeds_graspqp", "seeds_dexgraspnet"]}
+                              "budget": ["budget_7000", "budget_7000_rest"], "seeds": ["seeds_graspqp", "seeds_dexgraspnet"]}
     img = tmp_path / "img"
     text = build_section(loaded, root_arg="ROOT", img_dir=img, img_rel="img", command="test", date="today",
                          gallery=False)
@@ -304,6 +304,7 @@ def test_object_lists_follow_the_stated_rule():
     assert len(paper) == 62 and small == paper[0::3] and len(small) == 21
     assert read_object_list(g / "small7_objects.txt") == small[0::3]
     assert read_object_list(g / "seeds_objects.txt") == small[0::7]
+    assert read_object_list(g / "small_rest_objects.txt") == [o for i, o in enumerate(small) if i % 3]
     assert "ycb:006_mustard_bottle" not in small  # the object the physics was tuned on
     for grid in GRIDS.values():
         for run in grid.datasets:

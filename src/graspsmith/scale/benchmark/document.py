@@ -24,6 +24,7 @@ from graspsmith.scale.benchmark.collect import DatasetData, joint_limits, read_d
 from graspsmith.scale.benchmark.cost import hms, project
 from graspsmith.scale.benchmark.grids import (
     ABLATION_HANDS,
+    BUDGET21_HANDS,
     BUDGET_HANDS,
     GRIDS,
     Grid,
@@ -170,7 +171,18 @@ def _budget_part(L: dict, lim, repo) -> list[str]:
     rows: list[tuple[str, DatasetData, list[str] | None]] = (
         [("GraspQP + MALA*, 1500 steps (power grid's units)", L["power"], objs)] if "power" in L else [])
     rows.append((run.label, L[run.name], None))
-    return head + [T.table_ablation(rows, lim, BUDGET_HANDS), "", T.failed_units(L[run.name]), ""]
+    out = head + [T.table_ablation(rows, lim, BUDGET_HANDS), "", T.failed_units(L[run.name]), ""]
+    rest = GRIDS["budget"].datasets[1]
+    if rest.name in L and "power" in L:
+        both = DatasetData(f"{run.name} + {rest.name}", L[rest.name].path,
+                           L[run.name].units + L[rest.name].units, L[rest.name].config)
+        out += [f"On all 21 of the small grid's objects ({', '.join(BUDGET21_HANDS)}: `{run.name}`'s "
+                f"7 objects and `{rest.name}`'s other 14), against the power grid's 1500-step units "
+                "of the same 21 (Table 1's row):", "",
+                T.table_ablation([("GraspQP + MALA*, 1500 steps (power grid's units)", L["power"], None),
+                                  (f"{rest.label}, 21 objects", both, None)], lim, BUDGET21_HANDS), "",
+                T.failed_units(L[rest.name]), ""]
+    return out
 
 
 def build_section(loaded: Loaded, *, root_arg: str, img_dir: Path, img_rel: str, command: str,

@@ -8,12 +8,14 @@ directory), derived from ``docs/objects.md``'s rule:
 * ``paper_objects.txt``: the 62 selected objects;
 * ``small_objects.txt``: every third of them (21), the small grid's objects;
 * ``small7_objects.txt``: every third of the small list (7), the types and ablation grids;
+* ``small_rest_objects.txt``: the other 14 of the small list (with small7: all 21);
 * ``seeds_objects.txt``: every seventh of the small list (3), the seed-efficiency grid.
 
 Grids: ``power`` (Table 1), ``types`` (Table 2: precision and pinch), ``ablation`` (Table 3:
 plain MALA, DexGraspNet energy, TDG energy; the GraspQP + MALA* row is the power grid's units
 on the same objects), ``budget`` (Table 1b: the hands below the paper at 7000 steps against
-the power grid's 1500 on the same 7 objects), ``seeds`` (Table 4: 512 seeds per set, GraspQP against DexGraspNet
+the power grid's 1500 on the same 7 objects, and Allegro, whose gap closed there, on the
+other 14 as well), ``seeds`` (Table 4: 512 seeds per set, GraspQP against DexGraspNet
 energy, read as nested prefixes) and ``paper`` (the paper-scale grid, never run here: only its
 projected cost is reported).
 """
@@ -38,6 +40,9 @@ ABLATION_HANDS = ("allegro", "shadow")
 #: the paper's, run again at the CLI's default 7000 steps on the same 7 objects, to separate
 #: the optimisation budget from the rest of the shortfall.
 BUDGET_HANDS = ("allegro", "robotiq_3f", "robotiq_2f140")
+#: The budget grid's hand run on all 21 of the small grid's objects at 7000 steps: the one
+#: whose UGR reached the paper's interval on the 7 (Table 1b), measured over the breadth.
+BUDGET21_HANDS = ("allegro",)
 #: Nested seed prefixes of the seed-efficiency curve.
 SEED_PREFIXES = (32, 64, 128, 256, 512)
 
@@ -47,6 +52,7 @@ PROTOCOLS = "graspqp,dexgraspbench"
 SMALL_GRASPS = 8
 SMALL_OBJECTS = "benchmarks/grids/small_objects.txt"
 SMALL7_OBJECTS = "benchmarks/grids/small7_objects.txt"
+SMALL_REST_OBJECTS = "benchmarks/grids/small_rest_objects.txt"
 SEEDS_OBJECTS = "benchmarks/grids/seeds_objects.txt"
 PAPER_OBJECTS = "benchmarks/grids/paper_objects.txt"
 
@@ -123,7 +129,9 @@ GRIDS: dict[str, Grid] = {g.name: g for g in (
                    _common(SMALL7_OBJECTS, ABLATION_HANDS, "power", SMALL_GRASPS, 1500, extra=("--energy", "tdg"))))),
     Grid("budget", "Table 1b: the optimisation budget: the hands below the paper at 7000 steps, 7 objects", (
         DatasetRun("budget_7000", "GraspQP + MALA*, 7000 steps",
-                   _common(SMALL7_OBJECTS, BUDGET_HANDS, "power", SMALL_GRASPS, 7000)),)),
+                   _common(SMALL7_OBJECTS, BUDGET_HANDS, "power", SMALL_GRASPS, 7000)),
+        DatasetRun("budget_7000_rest", "GraspQP + MALA*, 7000 steps",
+                   _common(SMALL_REST_OBJECTS, BUDGET21_HANDS, "power", SMALL_GRASPS, 7000)))),
     Grid("seeds", "Table 4: unique successes against seeds (32..512), Allegro and Shadow, 3 objects", (
         DatasetRun("seeds_graspqp", "GraspQP",
                    _common(SEEDS_OBJECTS, ABLATION_HANDS, "power", 512, 1500, per_unit=64, batch=16)),
@@ -203,6 +211,6 @@ def steps_of(run: DatasetRun) -> int:
     return int(run.arg("--steps") or 7000)
 
 
-__all__ = ["ABLATION_HANDS", "BUDGET_HANDS", "GRIDS", "PAPER_HANDS", "POWER_HANDS", "SEED_PREFIXES", "TYPES_HANDS",
+__all__ = ["ABLATION_HANDS", "BUDGET21_HANDS", "BUDGET_HANDS", "GRIDS", "PAPER_HANDS", "POWER_HANDS", "SEED_PREFIXES", "TYPES_HANDS",
            "SMALL_GRASPS", "DatasetRun", "Grid", "config_differences", "read_object_list",
            "select_grids", "steps_of"]
