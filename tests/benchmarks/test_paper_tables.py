@@ -150,7 +150,7 @@ def test_section_reports_missing_grids_and_replaces_its_markers(bench_root, tmp_
 
     loaded = load(bench_root)
     assert loaded.missing == {"types": ["types"], "ablation": ["ablation_mala", "ablation_dexgraspnet", "ablation_tdg"],
-                              "budget": ["budget_7000", "budget_7000_rest"], "seeds": ["seeds_graspqp", "seeds_dexgraspnet"]}
+                              "budget": ["budget_7000", "budget_7000_rest"], "ablation7000": ["ablation7000_mala", "ablation7000_dexgraspnet"], "seeds": ["seeds_graspqp", "seeds_dexgraspnet"]}
     img = tmp_path / "img"
     text = build_section(loaded, root_arg="ROOT", img_dir=img, img_rel="img", command="test", date="today",
                          gallery=False)

@@ -185,6 +185,19 @@ def _budget_part(L: dict, lim, repo) -> list[str]:
     return out
 
 
+def _ablation7000_part(L: dict, lim) -> list[str]:
+    """Table 3b: Allegro's ablation rows at 7000 steps beside the budget grid's GraspQP + MALA*."""
+    head = ["### Table 3b: Allegro's ablations at 7000 steps", "",
+            "Table 3's question at the paper's budget, for the hand whose shortfall the budget closed "
+            "(Table 1b): the same 7 objects and seed; the GraspQP + MALA* row is the budget grid's units.", ""]
+    runs = [r for r in GRIDS["ablation7000"].datasets if r.name in L]
+    if not runs or "budget_7000" not in L:
+        return head + ["Not computed yet (datasets " + ", ".join(
+            r.name for r in GRIDS["ablation7000"].datasets if r.name not in L) + " or budget_7000 missing).", ""]
+    rows = [(GRIDS["budget"].datasets[0].label, L["budget_7000"], None)] + [(r.label, L[r.name], None) for r in runs]
+    return head + [T.table_ablation(rows, lim, BUDGET21_HANDS), ""] + [T.failed_units(L[r.name]) for r in runs] + [""]
+
+
 def build_section(loaded: Loaded, *, root_arg: str, img_dir: Path, img_rel: str, command: str,
                   date: str, gallery: bool = True, repo: str | Path = ".") -> str:
     """The Markdown of the section (without the markers); writes its pictures into ``img_dir``.
@@ -267,6 +280,7 @@ def build_section(loaded: Loaded, *, root_arg: str, img_dir: Path, img_rel: str,
     else:
         parts += ["### Table 3: ablations at the same budget", "", "Not computed yet (datasets "
                   f"{', '.join(r.name for r in GRIDS['ablation'].datasets)} missing).", ""]
+    parts += _ablation7000_part(L, lim)
     seeds = [(r.label, L[r.name]) for r in GRIDS["seeds"].datasets if r.name in L]
     if seeds:
         curves = T.seed_curves(seeds, lim)

@@ -15,7 +15,8 @@ Grids: ``power`` (Table 1), ``types`` (Table 2: precision and pinch), ``ablation
 plain MALA, DexGraspNet energy, TDG energy; the GraspQP + MALA* row is the power grid's units
 on the same objects), ``budget`` (Table 1b: the hands below the paper at 7000 steps against
 the power grid's 1500 on the same 7 objects, and Allegro, whose gap closed there, on the
-other 14 as well), ``seeds`` (Table 4: 512 seeds per set, GraspQP against DexGraspNet
+other 14 as well), ``ablation7000`` (Table 3b: Allegro's plain-MALA and DexGraspNet rows at
+7000 steps; the GraspQP + MALA* row is the budget grid's units), ``seeds`` (Table 4: 512 seeds per set, GraspQP against DexGraspNet
 energy, read as nested prefixes) and ``paper`` (the paper-scale grid, never run here: only its
 projected cost is reported).
 """
@@ -132,6 +133,12 @@ GRIDS: dict[str, Grid] = {g.name: g for g in (
                    _common(SMALL7_OBJECTS, BUDGET_HANDS, "power", SMALL_GRASPS, 7000)),
         DatasetRun("budget_7000_rest", "GraspQP + MALA*, 7000 steps",
                    _common(SMALL_REST_OBJECTS, BUDGET21_HANDS, "power", SMALL_GRASPS, 7000)))),
+    Grid("ablation7000", "Table 3b: the sampler and energy ablations of Allegro at 7000 steps, 7 objects", (
+        DatasetRun("ablation7000_mala", "GraspQP + MALA, 7000 steps",
+                   _common(SMALL7_OBJECTS, BUDGET21_HANDS, "power", SMALL_GRASPS, 7000, extra=("--optimizer", "mala"))),
+        DatasetRun("ablation7000_dexgraspnet", "DexGraspNet + MALA*, 7000 steps",
+                   _common(SMALL7_OBJECTS, BUDGET21_HANDS, "power", SMALL_GRASPS, 7000,
+                           extra=("--energy", "dexgraspnet"))))),
     Grid("seeds", "Table 4: unique successes against seeds (32..512), Allegro and Shadow, 3 objects", (
         DatasetRun("seeds_graspqp", "GraspQP",
                    _common(SEEDS_OBJECTS, ABLATION_HANDS, "power", 512, 1500, per_unit=64, batch=16)),
