@@ -213,7 +213,7 @@ def test_every_table_builds_from_datasets_on_disk(bench_root, tmp_path):
 
     loaded = load(bench_root)
     ds = loaded.datasets["power"]
-    for g in ("types", "ablation", "budget", "seeds"):
+    for g in ("types", "ablation", "budget", "ablation7000", "seeds"):
         for r in GRIDS[g].datasets:
             loaded.datasets[r.name] = dataclasses.replace(ds, name=r.name)
     loaded.missing.clear()
@@ -223,9 +223,14 @@ def test_every_table_builds_from_datasets_on_disk(bench_root, tmp_path):
     t1b = text.split("### Table 1b")[1].split("### Table 2")[0]
     assert "| GraspQP + MALA*, 1500 steps (power grid's units) | allegro | 0 / 0 / 0 | 0 |" in t1b  # not its objects
     assert "| GraspQP + MALA*, 7000 steps | allegro | 1 / 0 / 0 | 4 |" in t1b
+    # the 21-object row pools budget_7000 and budget_7000_rest (here each the same 1 unit)
+    assert "| GraspQP + MALA*, 7000 steps, 21 objects | allegro | 2 / 0 / 0 | 8 |" in t1b
+    t3b = text.split("### Table 3b")[1].split("### Table 4")[0]
+    for label in ("GraspQP + MALA*, 7000 steps", "GraspQP + MALA, 7000 steps", "DexGraspNet + MALA*, 7000 steps"):
+        assert f"| {label} | allegro | 1 / 0 / 0 | 4 |" in t3b
     t2 = text.split("### Table 2")[1].split("### Table 3")[0]
     assert "| power | allegro | 1 / 0 / 0 | 4 |" in t2 and "| power | **all hands pooled** |" in t2
-    t3 = text.split("### Table 3")[1].split("### Table 4")[0]
+    t3 = text.split("### Table 3:")[1].split("### Table 3b")[0]
     for label in ("GraspQP + MALA", "DexGraspNet + MALA*", "TDG + MALA*"):
         assert f"| {label} | allegro | 1 / 0 / 0 | 4 |" in t3
     assert "GraspQP + MALA* (power grid's units) | allegro | 0 / 0 / 0 | 0 |" in t3  # not its objects

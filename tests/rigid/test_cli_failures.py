@@ -9,8 +9,8 @@ import pytest
 
 from graspsmith.cli.main import main
 
-FAST = ["--steps", "10", "--num-grasps", "2", "--batch-size", "2", "--no-progress", "--threads", "1",
-        "--contacts", "4"]
+FAST = ["--steps", "10", "--refine-steps", "2", "--num-grasps", "2", "--batch-size", "2", "--no-progress",
+        "--threads", "1", "--contacts", "4"]
 
 
 def _generate(out, *extra):

@@ -10,7 +10,10 @@ import pytest
 
 from graspsmith.cli.main import main
 
-FAST = ["--steps", "30", "--num-grasps", "4", "--batch-size", "4", "--no-progress", "--threads", "2"]
+# 2 refinement steps, not 300: these tests are about the command (outputs, resume, refusals);
+# the refinement has its own tests (tests/rigid/optimize/test_refine*.py).
+FAST = ["--steps", "30", "--refine-steps", "2", "--num-grasps", "4", "--batch-size", "4", "--no-progress",
+        "--threads", "2"]
 
 
 def _run(tmp_path, *extra, out="run"):
@@ -150,7 +153,7 @@ def test_no_size_check_lets_an_odd_object_through(tmp_path, capsys):
 
 def test_parallel_workers_give_the_same_grasps(tmp_path, capsys):
     common = ["rigid", "generate", "--hand", "allegro", "--object", "primitive:sphere", "--steps", "20",
-              "--num-grasps", "6", "--batch-size", "3", "--no-progress", "--threads", "2"]
+              "--refine-steps", "10", "--num-grasps", "6", "--batch-size", "3", "--no-progress", "--threads", "2"]
     assert main([*common, "--workers", "1", "--out", str(tmp_path / "serial")]) == 0
     assert main([*common, "--workers", "2", "--out", str(tmp_path / "parallel")]) == 0
     capsys.readouterr()

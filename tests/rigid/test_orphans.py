@@ -19,12 +19,14 @@ DRIVER = textwrap.dedent("""
     import sys
     from dataclasses import replace
     from graspsmith.rigid.optimize.mala_cfg import MalaCfg
+    from graspsmith.rigid.optimize.refine_cfg import RefineCfg
     from graspsmith.rigid.synthesize import synthesize
     from graspsmith.rigid.synthesize_cfg import SynthesisCfg
 
     CFG = SynthesisCfg(hand="allegro", object="primitive:sphere", num_grasps=4, batch_size=2,
                        seed=3, checkpoint_every=10,
-                       mala=replace(MalaCfg(), n_steps=150, reset_period=20, no_reset_window=10))
+                       mala=replace(MalaCfg(), n_steps=150, reset_period=20, no_reset_window=10),
+                       refine=RefineCfg(n_steps=2))
     if __name__ == "__main__":
         res = synthesize(CFG, out=sys.argv[1], workers=int(sys.argv[2]))
         print("done", res.batches_computed, res.batches_reused, res.grasps.n_grasps)
