@@ -46,6 +46,7 @@ def main() -> int:
         shipped_name,
         write_card,
     )
+    from graspsmith.data.integrity import sha256_file
 
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--train-dir", required=True)
@@ -60,8 +61,11 @@ def main() -> int:
     MODELS_DIR.mkdir(parents=True, exist_ok=True)
     dst = MODELS_DIR / f"{shipped_name(est.cloth_type, est.input_mode)}.pt"
     shutil.copyfile(src, dst)
+    if sha256_file(dst) != sha256_file(src):  # the card is written from the copy
+        raise SystemExit(f"{dst}: the copy differs from the verified {src}")
     card = write_card(dst, a.train_dir, a.data, data_command=a.data_command,
-                      train_command=a.train_command, heldout=_heldout(a.heldout), notes=a.notes)
+                      train_command=a.train_command, heldout=_heldout(a.heldout), notes=a.notes,
+                      trust_unverified=True)
     check_card(dst, read_card(dst))
     print(f"{dst} ({dst.stat().st_size} bytes), {card}", file=sys.stdout)  # noqa: T201
     return 0

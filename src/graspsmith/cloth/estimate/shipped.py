@@ -68,17 +68,19 @@ def data_fingerprint(data: str | Path, files: list | None = None) -> dict:
 
 def write_card(model: str | Path, train_dir: str | Path, data: str | Path, *,
                data_command: str, train_command: str, heldout: dict | None = None,
-               notes: str = "") -> Path:
+               notes: str = "", trust_unverified: bool = False) -> Path:
     """Write the card of a model file (module docstring) from its training run directory
     (``train.json``) and data directory; ``heldout`` holds the held-out results (None:
-    not measured, say why in ``notes``). Returns the card's path."""
+    not measured, say why in ``notes``); ``trust_unverified``: the file has no checksum
+    file yet (the caller checked it is a byte copy of a verified model). Returns the
+    card's path."""
     from graspsmith import __version__
     from graspsmith.cloth.estimate.gnn import load_model
     from graspsmith.data.atomic import atomic_write_json
     from graspsmith.data.integrity import sha256_file
 
     p = Path(model)
-    est = load_model(p)
+    est = load_model(p, trust_unverified=trust_unverified)
     info = json.loads((Path(train_dir) / "train.json").read_text())
     card = {
         "card_format": CARD_FORMAT, "card_version": CARD_VERSION,
