@@ -15,6 +15,7 @@ from graspsmith.cli.main import main as cli_main  # noqa: E402
 from graspsmith.cloth.assets import make_cloth  # noqa: E402
 from graspsmith.cloth.camera import DepthCamera, render_point_cloud  # noqa: E402
 from graspsmith.cloth.estimate.gnn import MODEL_FORMAT_VERSION, load_model  # noqa: E402
+from graspsmith.cloth.estimate.graph import INPUT_MODES  # noqa: E402
 from graspsmith.cloth.estimate.shipped import (  # noqa: E402
     MODELS_DIR,
     card_path,
@@ -29,9 +30,9 @@ from graspsmith.errors import ModelFileError  # noqa: E402
 SHIPPED = sorted(MODELS_DIR.glob("*.pt"))
 
 
-def test_the_towel_models_and_a_sample_are_shipped():
-    assert {p.stem for p in SHIPPED} >= {"towel_pointcloud", "towel_mesh"}
-    assert (BUNDLED_DIR / "towel.h5").stat().st_size < 200_000
+def test_a_camera_and_a_mesh_model_are_shipped_for_the_towel_and_the_tshirt():
+    assert {p.stem for p in SHIPPED} >= {f"{c}_{i}" for c in ("towel", "tshirt") for i in INPUT_MODES}
+    assert all((BUNDLED_DIR / f"{c}.h5").stat().st_size < 200_000 for c in ("towel", "tshirt"))
     assert all(p.stat().st_size < 1_000_000 for p in SHIPPED)
 
 
@@ -50,45 +51,69 @@ def test_card_matches_the_file(model):
     assert shipped_model(card["cloth_type"], card["input_mode"]) == model
 
 
+@pytest.mark.parametrize("cloth", ["towel", "tshirt"])
 @pytest.mark.parametrize("inp", ["pointcloud", "mesh"])
-def test_shipped_model_predicts_on_the_bundled_sample(tmp_path, inp, capsys):
+def test_shipped_model_predicts_on_the_bundled_sample(tmp_path, cloth, inp, capsys):
     png = tmp_path / "grasps.png"
-    assert cli_main(["cloth", "predict", "--sample", "towel", "--input", inp,
+    assert cli_main(["cloth", "predict", "--sample", cloth, "--input", inp,
                      "--draw", str(png)]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["method"] == "gnn" and out["input_mode"] == inp and out["cloth_type"] == "towel"
-    assert out["settings"]["model"] == str(MODELS_DIR / f"towel_{inp}.pt")
+    assert out["method"] == "gnn" and out["input_mode"] == inp and out["cloth_type"] == cloth
+    assert out["settings"]["model"] == str(MODELS_DIR / f"{cloth}_{inp}.pt")
     assert len(out["grasps"]) == 2 and png.stat().st_size > 1000
-    s = read_sample(BUNDLED_DIR / "towel.h5")
+    s = read_sample(BUNDLED_DIR / f"{cloth}.h5", require_checksum=True)
+    assert s.state.asset.cloth_type == cloth
     a, b = (np.array(g["position"]) for g in out["grasps"])
     assert np.linalg.norm(a[:2] - b[:2]) >= 0.2  # the default separation
     for g in out["grasps"]:
         assert 0 <= g["target_vertex"] < len(s.state.vertices)
 
 
-def _tshirt_sample(tmp_path):
-    ts = make_cloth("tshirt")
-    st = ClothState(ts, ts.rest_vertices.copy(), {"engine": "analytic", "state": "crumpled"})
-    d = tmp_path / "ts"
+def _rest_sample(tmp_path, cloth_type="tshirt"):
+    """A sample of the cloth lying flat at rest (no simulation: milliseconds)."""
+    asset = make_cloth(cloth_type)
+    st = ClothState(asset, asset.rest_vertices.copy(), {"engine": "analytic", "state": "crumpled"})
+    d = tmp_path / cloth_type
     d.mkdir()
     return write_sample(d / "sample_000000.h5", st,
-                        render_point_cloud(st.vertices, ts.faces, DepthCamera(width=80, height=60)),
+                        render_point_cloud(st.vertices, asset.faces, DepthCamera(width=80, height=60)),
                         seed=0, sample_index=0, scores=None)
 
 
+@pytest.mark.parametrize("model", SHIPPED, ids=[p.stem for p in SHIPPED])
+def test_gnn_without_model_picks_the_shipped_model_of_the_sample_cloth(tmp_path, model, capsys):
+    """``cloth predict`` with no ``--model`` takes the model shipped for the sample's cloth
+    type and ``--input``, and proposes two grasps on a vertex of that cloth."""
+    card = read_card(model)
+    sample = _rest_sample(tmp_path, card["cloth_type"])
+    capsys.readouterr()
+    assert cli_main(["cloth", "predict", "--sample", str(sample), "--input", card["input_mode"]]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert (out["cloth_type"], out["input_mode"]) == (card["cloth_type"], card["input_mode"])
+    assert out["settings"]["model"] == str(model)
+    n = len(make_cloth(card["cloth_type"]).rest_vertices)
+    assert len(out["grasps"]) == 2
+    assert all(0 <= g["target_vertex"] < n for g in out["grasps"])
+
+
 def test_a_model_for_another_cloth_type_is_refused(tmp_path, capsys):
-    sample = _tshirt_sample(tmp_path)
+    sample = _rest_sample(tmp_path)
     towel = MODELS_DIR / "towel_pointcloud.pt"
     capsys.readouterr()
     rc = cli_main(["cloth", "predict", "--model", str(towel), "--sample", str(sample)])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and "'towel', not 'tshirt'" in err[0]
-    if not (MODELS_DIR / "tshirt_pointcloud.pt").exists():  # none shipped: the recipe
-        rc = cli_main(["cloth", "predict", "--sample", str(sample)])
-        err = capsys.readouterr().err.strip().splitlines()
-        assert rc == 2 and len(err) == 1
-        assert "no shipped pointcloud model for cloth type 'tshirt'" in err[0]
-        assert "graspsmith cloth train" in err[0] and "--cloth tshirt" in err[0]
+
+
+def test_a_cloth_type_with_no_shipped_model_gets_the_recipe(tmp_path):
+    for suffix in (".pt", ".card.json"):
+        shutil.copyfile(MODELS_DIR / f"towel_mesh{suffix}", tmp_path / f"towel_mesh{suffix}")
+    with pytest.raises(ModelFileError) as exc:
+        shipped_model("tshirt", "pointcloud", models_dir=tmp_path)
+    msg = str(exc.value)
+    assert "\n" not in msg and "no shipped pointcloud model for cloth type 'tshirt'" in msg
+    assert "(shipped: towel_mesh)" in msg
+    assert "--cloth tshirt" in msg and "graspsmith cloth train" in msg and "--epochs 50" in msg
 
 
 def test_a_model_that_does_not_match_its_card_is_refused(tmp_path):
