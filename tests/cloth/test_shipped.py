@@ -23,15 +23,15 @@ from graspsmith.cloth.estimate.shipped import (  # noqa: E402
     shipped_model,
 )
 from graspsmith.cloth.sample_format import BUNDLED_DIR, read_sample, write_sample  # noqa: E402
-from graspsmith.cloth.types import ClothState  # noqa: E402
+from graspsmith.cloth.types import CLOTH_TYPES, ClothState  # noqa: E402
 from graspsmith.data.integrity import sha256_file  # noqa: E402
 from graspsmith.errors import ModelFileError  # noqa: E402
 
 SHIPPED = sorted(MODELS_DIR.glob("*.pt"))
 
 
-def test_a_camera_and_a_mesh_model_are_shipped_for_the_towel_and_the_tshirt():
-    assert {p.stem for p in SHIPPED} >= {f"{c}_{i}" for c in ("towel", "tshirt") for i in INPUT_MODES}
+def test_a_camera_and_a_mesh_model_are_shipped_for_every_cloth_type():
+    assert {p.stem for p in SHIPPED} >= {f"{c}_{i}" for c in CLOTH_TYPES for i in INPUT_MODES}
     assert all((BUNDLED_DIR / f"{c}.h5").stat().st_size < 200_000 for c in ("towel", "tshirt"))
     assert all(p.stat().st_size < 1_000_000 for p in SHIPPED)
 
@@ -47,6 +47,7 @@ def test_card_matches_the_file(model):
     assert card["format_version"] == MODEL_FORMAT_VERSION
     assert card["train_command"].startswith("graspsmith cloth train")
     assert card["data"]["n_samples"] == card["n_train"] + card["n_val"] >= 1
+    assert card["n_val"] > 0 or card["best_val_loss"] is None  # no validation: no val loss
     assert card["epochs"] == {"mesh": 80, "pointcloud": 50}[card["input_mode"]]
     assert shipped_model(card["cloth_type"], card["input_mode"]) == model
 
