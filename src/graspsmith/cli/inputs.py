@@ -155,5 +155,5 @@ def stage_cfg(args):
     return StageCfg(squeeze=args.squeeze, squeeze_force=args.squeeze_force, stiffness=args.stiffness)
 
 
-__all__ = ["SQUEEZE_CHOICES", "STIFFNESS_CHOICES", "add_squeeze_args", "check_hand", "check_object", "check_out_dir", "force_closure_cfg", "grasp_type_for",
-           "stage_cfg", "workers_arg"]
+__all__ = ["SQUEEZE_CHOICES", "STIFFNESS_CHOICES", "add_squeeze_args", "check_hand", "check_object",
+           "check_out_dir", "force_closure_cfg", "grasp_type_for", "stage_cfg", "workers_arg"]

@@ -145,7 +145,6 @@ class GNNMethod:
         return GraspProposal(poses=res.poses, target_vertices=res.target_vertices,
                              labels=res.labels, heat=(res.positions, res.graspability))
 
-
     def propose_second(self, obs: Observation, held: HeldGrip) -> SecondGrasp:
         """Arm 1's grasp on a hanging cloth: the node of highest graspability (the ranking of
         :func:`~graspsmith.cloth.estimate.gnn.predict_grasps`) at least ``min_separation``
