@@ -244,3 +244,20 @@ def test_squeeze_flag_reaches_the_run_config_and_stray_options_are_refused(tmp_p
     assert stages["squeeze"] == "wrench" and stages["squeeze_force"] == 0.5 and stages["stiffness"] == "softest"
     with h5py.File(tmp_path / "wrench" / "grasps.h5", "r") as f:
         assert np.isfinite(f["squeeze_joint_values"][()]).all()
+
+
+def test_self_penetration_flag_reaches_the_run_config(tmp_path, capsys):
+    """``--self-penetration spheres`` (the reference's term, an ablation) is recorded in the
+    run's config; the default is the geom term; the CLI's choices are the config's."""
+    from graspsmith.cli.inputs import SELF_PENETRATION_CHOICES
+    from graspsmith.rigid.energy.total_cfg import SELF_PENETRATION_MODELS
+
+    assert SELF_PENETRATION_CHOICES == SELF_PENETRATION_MODELS
+    assert _run(tmp_path, "--self-penetration", "spheres", out="spheres") == 0
+    capsys.readouterr()
+    energy = json.loads((tmp_path / "spheres" / "meta.json").read_text())["config"]["energy"]
+    assert energy["self_penetration"] == "spheres"
+    with pytest.raises(SystemExit):  # argparse refuses an unknown choice
+        _run(tmp_path, "--self-penetration", "boxes", out="bad")
+    assert "invalid choice: 'boxes'" in capsys.readouterr().err
+    assert not (tmp_path / "bad").exists()

@@ -123,6 +123,26 @@ def force_closure_cfg(name: str):
 #: the two equal).
 SQUEEZE_CHOICES = ("geometric", "normal", "wrench")
 STIFFNESS_CHOICES = ("model", "softest")
+#: ``--energy`` (the force-closure variants) and ``--self-penetration`` choices, as in
+#: :mod:`graspsmith.rigid.energy.force_closure_cfg` / ``total_cfg`` (a test keeps them equal).
+SELF_PENETRATION_CHOICES = ("geoms", "spheres")
+
+
+def add_energy_args(parser) -> None:
+    """``--energy`` and ``--self-penetration``: the energy's variants (ablations)."""
+    parser.add_argument("--energy", default="graspqp",
+                        help="force-closure energy: graspqp (ours) | dexgraspnet | tdg (ablations)")
+    parser.add_argument("--self-penetration", default="geoms", choices=SELF_PENETRATION_CHOICES,
+                        help="self-penetration term: geoms (collision spheres plus the hand's surface "
+                             "samples inside the collision geoms MuJoCo collides, default) or spheres "
+                             "(the spheres only, the reference's term and every result before 2026-12-21)")
+
+
+def energy_cfg(args):
+    """The :class:`~graspsmith.rigid.energy.total_cfg.GraspEnergyCfg` of ``add_energy_args``' flags."""
+    from graspsmith.rigid.energy.total_cfg import GraspEnergyCfg
+
+    return GraspEnergyCfg(force_closure=force_closure_cfg(args.energy), self_penetration=args.self_penetration)
 
 
 def add_squeeze_args(parser) -> None:
@@ -155,5 +175,5 @@ def stage_cfg(args):
     return StageCfg(squeeze=args.squeeze, squeeze_force=args.squeeze_force, stiffness=args.stiffness)
 
 
-__all__ = ["SQUEEZE_CHOICES", "STIFFNESS_CHOICES", "add_squeeze_args", "check_hand", "check_object",
-           "check_out_dir", "force_closure_cfg", "grasp_type_for", "stage_cfg", "workers_arg"]
+__all__ = ["SELF_PENETRATION_CHOICES", "SQUEEZE_CHOICES", "STIFFNESS_CHOICES", "add_energy_args",
+           "add_squeeze_args", "check_hand", "check_object", "check_out_dir", "energy_cfg", "force_closure_cfg", "grasp_type_for", "stage_cfg", "workers_arg"]

@@ -12,7 +12,7 @@ SMALL_BATCH = 64
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from graspsmith.cli.inputs import add_squeeze_args
+    from graspsmith.cli.inputs import add_energy_args, add_squeeze_args
 
     parser = sub.add_parser("rigid", help="rigid-object grasp synthesis (GraspQP)")
     rsub = parser.add_subparsers(dest="rigid_command", required=True, metavar="RIGID_COMMAND")
@@ -39,7 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--seed", type=int, default=0)
     g.add_argument("--optimizer", default="mala_star", choices=["mala_star", "mala"],
                    help="mala = no adaptive temperature, no resets (ablation)")
-    g.add_argument("--energy", default="graspqp", help="force-closure energy: graspqp (ours) | dexgraspnet | tdg (ablations)")
+    add_energy_args(g)
     add_squeeze_args(g)
     g.add_argument("--dtype", default="float32", choices=["float32", "float64"])
     g.add_argument("--threads", type=int, default=None,
@@ -89,9 +89,8 @@ def _generate(args: argparse.Namespace) -> int:
 
     import torch
 
-    from graspsmith.cli.inputs import force_closure_cfg
+    from graspsmith.cli.inputs import energy_cfg
     from graspsmith.cli.progress import SynthesisBar
-    from graspsmith.rigid.energy.total_cfg import GraspEnergyCfg
     from graspsmith.rigid.optimize.mala_cfg import MalaCfg
     from graspsmith.rigid.optimize.refine_cfg import RefineCfg
     from graspsmith.rigid.synthesize import synthesize
@@ -113,7 +112,7 @@ def _generate(args: argparse.Namespace) -> int:
         seed=args.seed,
         dtype=args.dtype,
         mala=mala,
-        energy=GraspEnergyCfg(force_closure=force_closure_cfg(args.energy)),
+        energy=energy_cfg(args),
         refine=RefineCfg(n_steps=args.refine_steps),
         stages=stages,
     )

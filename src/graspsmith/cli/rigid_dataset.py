@@ -12,7 +12,7 @@ MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb", ".gltf")
 
 
 def register(rsub: argparse._SubParsersAction) -> None:
-    from graspsmith.cli.inputs import add_squeeze_args
+    from graspsmith.cli.inputs import add_energy_args, add_squeeze_args
 
     d = rsub.add_parser(
         "dataset",
@@ -38,8 +38,7 @@ def register(rsub: argparse._SubParsersAction) -> None:
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--optimizer", default="mala_star", choices=["mala_star", "mala"],
                    help="mala = no adaptive temperature, no resets (ablation)")
-    d.add_argument("--energy", default="graspqp",
-                   help="force-closure energy: graspqp (ours) | dexgraspnet | tdg (ablations)")
+    add_energy_args(d)
     add_squeeze_args(d)
     d.add_argument("--protocols", default="graspqp",
                    help="with --evaluate: comma-separated protocols, graspqp and/or dexgraspbench "
@@ -135,8 +134,7 @@ def _dataset(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
-    from graspsmith.cli.inputs import force_closure_cfg
-    from graspsmith.rigid.energy.total_cfg import GraspEnergyCfg
+    from graspsmith.cli.inputs import energy_cfg
     from graspsmith.rigid.evaluate.evaluate_cfg import EvaluateCfg, ProtocolCfg
     from graspsmith.rigid.optimize.mala_cfg import MalaCfg
     from graspsmith.rigid.optimize.refine_cfg import RefineCfg
@@ -151,7 +149,7 @@ def _dataset(args: argparse.Namespace) -> int:
         grasp_types=grasp_types, grasps_per_object=args.grasps_per_object,
         grasps_per_unit=args.grasps_per_unit,
         base=SynthesisCfg(batch_size=args.batch_size, seed=args.seed, mala=mala,
-                          energy=GraspEnergyCfg(force_closure=force_closure_cfg(args.energy)),
+                          energy=energy_cfg(args),
                           refine=RefineCfg(n_steps=args.refine_steps), stages=stages),
         evaluation=EvaluateCfg(protocols=protocols))
     bar = tqdm(total=0, desc="units", unit="unit", disable=args.no_progress, file=sys.stderr)

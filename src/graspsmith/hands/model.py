@@ -28,6 +28,7 @@ from graspsmith.hands.kinematics import HandFK, KinematicTree
 from graspsmith.hands.link_geometry import LinkGeometry
 from graspsmith.hands.mjcf import ModelSource
 from graspsmith.hands.point_kinematics import HandPoints, LinkVectorKinematics
+from graspsmith.hands.self_collision import collidable_link_pairs, self_test_mask
 from graspsmith.hands.spec import HandSpec
 from graspsmith.ops import Op, register_op
 from graspsmith.tensor_cfg import TensorCfg
@@ -50,6 +51,10 @@ class HandModel:
         source: ``{"package", "version", "file"}``.
         mj_model: compiled reduced MuJoCo model (root at the origin, no free joint).
         export: the reduced model as MJCF / ``MjSpec`` and the ``qpos`` map.
+        collidable_link_pairs: (P, 2) int64 link pairs MuJoCo's collision filter collides
+            (:func:`graspsmith.hands.self_collision.collidable_link_pairs`).
+        self_test_mask: (Q, G) bool: the geom-based self-penetration term tests surface
+            sample ``i`` against collision geom ``j`` (their links collide in MuJoCo).
     """
 
     def __init__(self, spec: HandSpec, tensor_cfg: TensorCfg | None = None) -> None:
@@ -147,6 +152,11 @@ class HandModel:
         self._geom_link = torch.tensor(cg.link, dtype=torch.long, device=dev)
         self._geom_pos = torch.tensor(cg.position, **kw)
         self._geom_axes_local = torch.tensor(cg.rotation, **kw)  # (G, 3, 3) columns = axes
+        # The geom-based self-penetration tests: surface samples of each link against the
+        # collision geoms of every link MuJoCo collides it with (hands.self_collision).
+        self.collidable_link_pairs = collidable_link_pairs(self.mj_model, list(self.tree.body_ids))
+        self.self_test_mask = torch.tensor(
+            self_test_mask(self.collidable_link_pairs, data.surf_link, cg.link), device=dev)
         # All of hand_points' vectors in one set, for the fused CPU kinematics: candidates,
         # their normals and link x-axes, sphere centres, surface samples, geom origins, and
         # the three axes of every geom.
@@ -391,6 +401,7 @@ class HandModel:
             "contact_candidates": self.n_candidates,
             "spheres": self.n_spheres,
             "self_collision_pairs": int(self.self_collision_pairs.shape[0]),
+            "collidable_link_pairs": int(self.collidable_link_pairs.shape[0]),
             "surface_points": int(self._surf_link.shape[0]),
             "source": self.source,
             "spec": str(self.spec.yaml_path),

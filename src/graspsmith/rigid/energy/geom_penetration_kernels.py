@@ -1,4 +1,4 @@
-"""Compiled (Numba) CPU search for object points inside the hand's collision geoms.
+"""Compiled (Numba) CPU search for points inside the hand's collision geoms.
 
 For every grasp and object surface point, the collision geom of deepest penetration, by the
 analytic depths of :mod:`graspsmith.hands.collision_geoms`. Only clusters of object points
@@ -113,4 +113,17 @@ def deepest_geom_hits(points, offsets, cluster_centers, cluster_radii, origin, a
     return out_b[:n], out_p[:n], out_g[:n], out_f[:n]
 
 
-__all__ = ["deepest_geom_hits"]
+@numba.njit(**_JIT)
+def geom_depths(x, g, kind, size, planes):  # pragma: no cover - compiled
+    """(n,) depth [m] of geom-frame points ``x`` (n, 3) in their geoms ``g`` (n,): exact
+    where positive; a hull point stops at the first plane it lies outside of, so a negative
+    value is only an upper bound of its distance (callers test ``> 0``)."""
+    n = x.shape[0]
+    out = np.empty(n)
+    for i in range(n):
+        j = g[i]
+        out[i] = _depth(kind[j], size[j], planes[j], x[i, 0], x[i, 1], x[i, 2])[0]
+    return out
+
+
+__all__ = ["deepest_geom_hits", "geom_depths"]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import torch
 
@@ -10,10 +12,13 @@ from graspsmith.errors import ShapeError
 from graspsmith.geometry.point_clusters import PointClusters
 from graspsmith.hands.collision_geoms import BOX, CAPSULE, CYLINDER, HULL, SPHERE, CollisionGeoms
 from graspsmith.ops.registry import Op, register_op
-from graspsmith.rigid.energy.geom_penetration_kernels import deepest_geom_hits
+from graspsmith.rigid.energy.geom_penetration_kernels import deepest_geom_hits, geom_depths
 from graspsmith.rigid.energy.penetration_kernels import deepest_sphere_hits, overlapping_pairs
 from graspsmith.tensor_cfg import kernel_array
 from graspsmith.tolerances import tol
+
+if TYPE_CHECKING:
+    from graspsmith.hands.model import HandModel
 
 #: Relative margin (of |p|^2 + |c|^2) on the expanded squared distance when preselecting
 #: object points that may lie in a sphere; far above float32 round-off of the expansion.
@@ -221,6 +226,97 @@ def self_penetration_energy(
     return sphere_centers.new_zeros(B).index_add(0, b, sphere_radii[si] + sphere_radii[sj] - gap)
 
 
+def geom_depth(x: torch.Tensor, g: torch.Tensor, kind: torch.Tensor, size: torch.Tensor,
+               planes: torch.Tensor) -> torch.Tensor:
+    """(n,) signed depth [m] of geom-frame points ``x`` (n, 3) inside their geoms ``g`` (n,)
+    (positive inside; the formulas of :mod:`graspsmith.hands.collision_geoms`),
+    differentiable in ``x``.
+
+    Args:
+        x: (n, 3) points, each in the frame of its geom [m].
+        g: (n,) long geom index of each point.
+        kind: (G,) long geom kinds; size: (G, 3) sizes [m]; planes: (G, F, 4) hull planes
+            (inf-padded; gathered for the hull points only).
+    """
+    depth = x.new_zeros(x.shape[0])
+    kg = kind[g]
+    for k in (SPHERE, CAPSULE, BOX, CYLINDER, HULL):
+        sel = torch.nonzero(kg == k, as_tuple=True)[0]
+        if sel.numel() == 0:
+            continue
+        xs, ss = x[sel], size[g[sel]]
+        if k == SPHERE:
+            d = ss[:, 0] - _safe_norm(xs)
+        elif k == CAPSULE:
+            z = torch.minimum(torch.maximum(xs[:, 2], -ss[:, 1]), ss[:, 1])
+            d = ss[:, 0] - _safe_norm(xs - torch.stack([torch.zeros_like(z), torch.zeros_like(z), z], -1))
+        elif k == BOX:
+            d = (ss - xs.abs()).amin(-1)
+        elif k == CYLINDER:
+            d = torch.minimum(ss[:, 0] - _safe_norm(xs[:, :2]), ss[:, 1] - xs[:, 2].abs())
+        else:
+            pl = planes[g[sel]]  # (n_hull, F, 4)
+            d = (pl[..., 3] - (pl[..., :3] @ xs.unsqueeze(-1)).squeeze(-1)).amin(-1)
+        depth = depth.index_put((sel,), d)
+    return depth
+
+
+def _geom_tensors(hand: HandModel, dtype: torch.dtype, device: torch.device) -> tuple[torch.Tensor, ...]:
+    """The hand's geom kinds, sizes, hull planes and bounding balls as tensors (cached on the hand)."""
+    cache = hand.__dict__.setdefault("_geom_tensor_cache", {})
+    key = (dtype, str(device))
+    if key not in cache:
+        cg = hand.collision_geoms
+        cache[key] = (torch.as_tensor(cg.kind, device=device),
+                      torch.as_tensor(cg.size, dtype=dtype, device=device),
+                      torch.as_tensor(cg.planes, dtype=dtype, device=device),
+                      torch.as_tensor(cg.bound_center, dtype=dtype, device=device),
+                      torch.as_tensor(cg.bound_radius, dtype=dtype, device=device))
+    return cache[key]
+
+
+def hand_in_hand_energy(surface_points: torch.Tensor, geom_origin: torch.Tensor, geom_axes: torch.Tensor,
+                        hand: HandModel) -> torch.Tensor:
+    """Depth of the hand's surface samples inside the collision geoms of the links MuJoCo
+    collides them with (self-penetration on the geoms MuJoCo collides).
+
+    Sample ``i`` is tested against geom ``j`` where ``hand.self_test_mask[i, j]`` (their
+    links collide in MuJoCo, :func:`graspsmith.hands.self_collision.self_test_mask`). The
+    samples outside a geom's bounding ball are skipped and the rest are tested exactly (on
+    CPU by a compiled loop, :func:`~graspsmith.rigid.energy.geom_penetration_kernels.geom_depths`,
+    on other devices by :func:`geom_depth`); this search runs without autograd, and only the
+    penetrating samples are differentiated (so value and gradient are those of testing every
+    allowed sample-geom pair).
+
+    Args:
+        surface_points: (B, Q, 3) hand surface samples, object frame [m] (``HandPoints.surface_points``).
+        geom_origin: (B, G, 3) geom origins [m]; geom_axes: (B, G, 3, 3) their axes (columns).
+        hand: the hand (its self-test mask and the geoms' shapes).
+    Returns:
+        (B,) summed depth [m] of the samples inside the geoms they are tested against.
+    """
+    B = surface_points.shape[0]
+    out = surface_points.new_zeros(B)
+    kind, size, planes, g_center, g_radius = _geom_tensors(hand, surface_points.dtype, surface_points.device)
+    with torch.no_grad():
+        sp = surface_points.detach()
+        gc = geom_origin.detach() + (geom_axes.detach() @ g_center.unsqueeze(-1)).squeeze(-1)  # (B, G, 3)
+        near = (torch.cdist(sp, gc) < g_radius) & hand.self_test_mask  # (B, Q, G)
+        bb, q, g = torch.nonzero(near, as_tuple=True)
+        x = ((sp[bb, q] - geom_origin[bb, g]).unsqueeze(-2) @ geom_axes[bb, g]).squeeze(-2)
+        if x.device.type == "cpu":  # compiled, stops at a hull's first separating plane
+            cg = hand.collision_geoms
+            hit = torch.from_numpy(geom_depths(kernel_array(x), g.numpy(), cg.kind, cg.size, cg.planes) > 0)
+        else:
+            hit = geom_depth(x, g, kind, size, planes) > 0
+        bb, q, g = bb[hit], q[hit], g[hit]
+    if bb.numel() == 0:
+        return out + 0.0 * surface_points.sum()
+    x = ((surface_points[bb, q] - geom_origin[bb, g]).unsqueeze(-2) @ geom_axes[bb, g]).squeeze(-2)
+    depth = geom_depth(x, g, kind, size, planes).clamp_min(0.0)
+    return out.index_add(0, bb, depth)
+
+
 def _overlaps_compiled(c, radii, pairs):
     """(b, i, j) of the overlapping allowed sphere pairs, by one compiled loop over the pairs (CPU)."""
     return tuple(
@@ -252,6 +348,8 @@ OVERLAPPING_PAIRS = register_op(Op(
 __all__ = [
     "DEEPEST_SPHERE_HITS",
     "OVERLAPPING_PAIRS",
+    "geom_depth",
+    "hand_in_hand_energy",
     "hand_in_object_energy",
     "object_in_geoms_depth",
     "object_in_geoms_energy",

@@ -13,6 +13,7 @@ from graspsmith.rigid.energy.distance import contact_distance_energy
 from graspsmith.rigid.energy.force_closure import force_closure_energy
 from graspsmith.rigid.energy.joints import joint_limit_energy
 from graspsmith.rigid.energy.penetration import (
+    hand_in_hand_energy,
     hand_in_object_energy,
     object_in_geoms_energy,
     object_in_hand_energy,
@@ -82,6 +83,8 @@ class GraspEnergy:
             e_pen = e_pen + hand_in_object_energy(
                 self.obj.signed_distance_grid(hp.surface_points, backend=backend))
         e_spen = self_penetration_energy(centers, radii, hand.self_collision_pairs, backend)
+        if self.cfg.self_penetration == "geoms":
+            e_spen = e_spen + hand_in_hand_energy(hp.surface_points, hp.geom_origin, hp.geom_axes, hand)
         e_joints = joint_limit_energy(pose.q, hand.lower, hand.upper)
 
         total = (

@@ -10,6 +10,7 @@ from graspsmith.rigid.energy.force_closure_cfg import ForceClosureCfg
 
 ENERGY_TERMS = ("fc", "dis", "pen", "spen", "joints")
 PENETRATION_MODELS = ("geoms", "spheres")
+SELF_PENETRATION_MODELS = ("geoms", "spheres")
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,12 @@ class GraspEnergyCfg:
             geoms exactly, as MuJoCo collides them (object points inside the geoms, plus hand
             surface samples inside the object). ``spheres``: the earlier approximation
             (object points inside spheres fitted inside each link), for ablations.
+        self_penetration: the hand geometry of E_spen. ``geoms`` (default): the overlap of
+            the collision spheres of non-adjacent links plus the depth of each link's surface
+            samples inside the collision geoms of every link MuJoCo collides it with
+            (:func:`~graspsmith.rigid.energy.penetration.hand_in_hand_energy`; the spheres
+            alone miss overlapping finger boxes). ``spheres``: the sphere overlap only (the
+            reference's term; what every result before 2026-12-21 used).
         hand_sdf: how hand surface samples are tested against the object: ``grid`` (the
             trilinear 64-cube grid, ~2 mm error near the surface; the sampler's default:
             fast) or ``exact`` (the exact mesh distance at the samples the grid puts within
@@ -56,6 +63,7 @@ class GraspEnergyCfg:
     force_closure: ForceClosureCfg = field(default_factory=ForceClosureCfg)
     n_object_points: int = 2500
     penetration: str = "geoms"
+    self_penetration: str = "geoms"
     hand_sdf: str = "grid"
     exact_margin: float = 0.005
     backend: Backend = "auto"
@@ -63,9 +71,10 @@ class GraspEnergyCfg:
     def __post_init__(self) -> None:
         check.int_at_least("n_object_points", self.n_object_points, 1)
         check.one_of("penetration", self.penetration, PENETRATION_MODELS)
+        check.one_of("self_penetration", self.self_penetration, SELF_PENETRATION_MODELS)
         check.one_of("hand_sdf", self.hand_sdf, ("grid", "exact"))
         check.nonneg("exact_margin [m]", self.exact_margin)
         check_backend(self.backend)
 
 
-__all__ = ["ENERGY_TERMS", "PENETRATION_MODELS", "EnergyWeights", "GraspEnergyCfg"]
+__all__ = ["ENERGY_TERMS", "PENETRATION_MODELS", "SELF_PENETRATION_MODELS", "EnergyWeights", "GraspEnergyCfg"]

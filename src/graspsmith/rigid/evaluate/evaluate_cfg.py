@@ -10,8 +10,9 @@ Two named protocols (see ``docs/metrics.md``):
   grasped anew, pregrasp -> grasp -> squeeze (0.4 s per stage), then a force of 10 x the
   object's mass (0.1 kg) pushes for 2 s; friction 0.6 with torsional friction (condim 4),
   time step 4 ms; failure beyond 5 cm or 15 degrees. Grasps whose hand sinks more than
-  1 cm into the object at the pregrasp are filtered (failures with the reason
-  ``initial penetration too deep``).
+  1 cm into the object at the pregrasp, or whose own fingers overlap by more than 1 cm
+  there (a hand-hand contact, as its filter counts every contact), are filtered (failures
+  with the reason ``initial penetration too deep``).
 """
 
 from __future__ import annotations
@@ -101,6 +102,9 @@ class ProtocolCfg:
         max_initial_penetration: grasps deeper than this at the first simulated pose
             (the pregrasp with ``use_pregrasp``, else the grasp) are filtered [m]
             (``inf``: none filtered).
+        self_contacts_in_filter: the depth of that filter also counts contacts between the
+            hand's own geoms (DexGraspBench's filter counts every contact), not only
+            hand-object contacts.
         approach_time, close_time, squeeze_time: stage durations [s].
         hold_object: the object is held still (pose and velocity reset every step) until
             the push starts; else it floats free from the start.
@@ -125,6 +129,7 @@ class ProtocolCfg:
     squeeze_scale: float = 1.0
     use_pregrasp: bool = False
     max_initial_penetration: float = math.inf
+    self_contacts_in_filter: bool = False
     approach_time: float = 0.0
     close_time: float = 0.2
     squeeze_time: float = 0.3
@@ -181,6 +186,7 @@ class ProtocolCfg:
         base = cls(name="dexgraspbench", force=None, force_per_kg=10.0, push_time=2.0,
                    max_translation=0.05, max_rotation=math.radians(15.0), object_mass=0.1,
                    friction=0.6, use_pregrasp=True, max_initial_penetration=0.01,
+                   self_contacts_in_filter=True,
                    approach_time=0.4, close_time=0.0, squeeze_time=0.4, hold_object=False,
                    regrasp_per_direction=True, timestep=0.004, contact_solref=(0.008, 1.0),
                    condim=4, torsional_friction=0.02, noslip_iterations=2)

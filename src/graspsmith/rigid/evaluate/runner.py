@@ -238,7 +238,8 @@ def _result_to_dict(r: TrialResult) -> dict:
         "reason": r.reason, "held": r.held.astype(bool).tolist(),
         "displacement_m": [None if not math.isfinite(v) else float(v) for v in r.displacement],
         "rotation_rad": [None if not math.isfinite(v) else float(v) for v in r.rotation],
-        "initial_penetration_m": r.initial_penetration, "n_contacts": r.n_contacts,
+        "initial_penetration_m": r.initial_penetration, "self_penetration_m": r.self_penetration,
+        "n_contacts": r.n_contacts,
         "n_contact_links": r.n_contact_links,
     }
 
@@ -470,7 +471,7 @@ def _servo_record(cfg: EvaluateCfg, spec: HandSpec) -> dict:
 TABLE_COLUMNS = ("run", "protocol", "hand", "grasp_type", "object", "grasp_id", "success",
                  "success_any_axis", "reason", *(f"held_{d}" for d in DIRECTIONS),
                  *(f"displacement_mm_{d}" for d in DIRECTIONS), "initial_penetration_mm",
-                 "max_penetration_mm", "n_contacts", "n_contact_links", "energy_total", "energy_fc",
+                 "self_penetration_mm", "max_penetration_mm", "n_contacts", "n_contact_links", "energy_total", "energy_fc",
                  "energy_qp", "energy_dis", "energy_pen")
 
 
@@ -487,6 +488,7 @@ def _write_table(path: Path, rows: list[dict]) -> None:
         w.writerow([row["run"], row["protocol"], row["hand"], row["grasp_type"], row["object"], row["grasp_id"],
                     int(row["success"]), int(row["success_any_axis"]), row["reason"],
                     *(int(h) for h in row["held"]), *disp, f"{1e3 * row['initial_penetration_m']:.3f}",
+                    "" if row.get("self_penetration_m") is None else f"{1e3 * row['self_penetration_m']:.3f}",
                     f"{1e3 * row['max_penetration_m']:.3f}", row["n_contacts"], row["n_contact_links"],
                     *(f"{e[k]:.6g}" if k in e else "" for k in ("total", "fc", "qp", "dis", "pen"))])
     atomic_write_bytes(path, buf.getvalue().encode())

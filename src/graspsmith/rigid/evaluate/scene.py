@@ -77,6 +77,13 @@ class GraspScene:
             out.append((int(m.geom_bodyid[hand_geom]), float(c.dist)))
         return out
 
+    def hand_self_contacts(self) -> list[float]:
+        """Signed distance [m] of every active contact between two of the hand's own geoms."""
+        d = self.data
+        obj = set(int(g) for g in self.object_geoms)
+        return [float(c.dist) for c in d.contact[: d.ncon]
+                if int(c.geom1) not in obj and int(c.geom2) not in obj]
+
 
 def _inertia(pieces, mass: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Centre of mass (3,), principal moments (3,) and their frame quaternion (4,) of the

@@ -65,6 +65,10 @@ class TrialResult:
         reason: one of :data:`REASONS`.
         initial_penetration: deepest hand-object contact in MuJoCo at the first simulated
             pose [m] (>= 0).
+        self_penetration: deepest contact between two of the hand's own geoms at the first
+            simulated pose [m] (>= 0; the pregrasp under ``use_pregrasp``, else the grasp).
+            With ``self_contacts_in_filter`` the initial-penetration filter tests the larger
+            of the two.
         n_contacts: hand-object contacts after the squeeze (before the first push).
         n_contact_links: distinct hand links among them.
     """
@@ -79,6 +83,7 @@ class TrialResult:
     initial_penetration: float
     n_contacts: int
     n_contact_links: int
+    self_penetration: float = 0.0
     extra: dict = field(default_factory=dict)
 
 
@@ -142,15 +147,16 @@ def _angle(q0: np.ndarray, q1: np.ndarray) -> float:
 
 
 def _grasp_into(scene: GraspScene, g: GraspInput, proto: ProtocolCfg,
-                observe: StepObserver | None = None) -> tuple[bool, float]:
-    """Reset, then run the stages up to the squeezed state. Returns (stable, initial
-    penetration [m] at the first simulated pose)."""
+                observe: StepObserver | None = None) -> tuple[bool, float, float]:
+    """Reset, then run the stages up to the squeezed state. Returns (stable, deepest
+    hand-object contact [m], deepest hand-hand contact [m]) at the first simulated pose; with
+    ``proto.self_contacts_in_filter`` the second is the larger of the two."""
     m, d = scene.model, scene.data
     start_qpos = g.pregrasp_qpos if proto.use_pregrasp and g.pregrasp_qpos is not None else g.qpos
     set_grasp_pose(scene, g, start_qpos)
     mujoco.mj_forward(m, d)
-    depths = [-dist for _, dist in scene.hand_object_contacts()]
-    pen = max([0.0] + depths)
+    pen = max([0.0] + [-dist for _, dist in scene.hand_object_contacts()])
+    self_pen = max([0.0] + [-dist for dist in scene.hand_self_contacts()])
     hold = d.qpos[scene.object_qpos].copy() if proto.hold_object else None
     squeeze = scene.to_ctrl(g.grasp + proto.squeeze_scale * (g.squeeze - g.grasp))
     grasp = scene.to_ctrl(g.grasp)
@@ -162,7 +168,7 @@ def _grasp_into(scene: GraspScene, g: GraspInput, proto: ProtocolCfg,
     d.ctrl[:] = grasp
     ok = ok and _run_stage(scene, grasp, grasp, proto.close_time, hold, observe, "close")
     ok = ok and _run_stage(scene, grasp, squeeze, proto.squeeze_time, hold, observe, "squeeze")
-    return ok and not _diverged(d), pen
+    return ok and not _diverged(d), pen, self_pen
 
 
 def run_trial(scene: GraspScene, g: GraspInput, proto: ProtocolCfg,
@@ -189,18 +195,19 @@ def run_trial(scene: GraspScene, g: GraspInput, proto: ProtocolCfg,
         tested = reason in ("ok", "slipped")
         pairs = tested and bool(held.reshape(3, 2).any(axis=1).all())
         return TrialResult(g.grasp_id, tested and bool(held.all()), pairs, held.copy(), disp.copy(),
-                           rot.copy(), reason, float(pen), int(nc), int(nl))
+                           rot.copy(), reason, float(pen), int(nc), int(nl), float(self_pen0))
 
     state = None
-    pen0 = 0.0
+    pen0 = self_pen0 = 0.0
     nc = nl = 0
     unstable = False
     for k in range(6):
         if k == 0 or proto.regrasp_per_direction:
-            stable, pen = _grasp_into(scene, g, proto, observe)
+            stable, pen, self_pen = _grasp_into(scene, g, proto, observe)
             if k == 0:
-                pen0 = pen
-                if pen > proto.max_initial_penetration:
+                pen0, self_pen0 = pen, self_pen
+                filtered = max(pen, self_pen) if proto.self_contacts_in_filter else pen
+                if filtered > proto.max_initial_penetration:
                     return result("initial penetration too deep", pen)
                 contacts = scene.hand_object_contacts()
                 nc, nl = len(contacts), len({b for b, _ in contacts})
