@@ -3,6 +3,7 @@ and waiting for processes a test does not own to end."""
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 
@@ -45,13 +46,28 @@ def tiny() -> TinyDataset:
 @pytest.fixture(scope="session")
 def dataset(tiny, tmp_path_factory):
     """The tiny dataset built once on a local Ray instance (2 CPUs): ``(tmp, DATASET)``, the
-    uninterrupted reference of the tests that kill, resume or move the run."""
+    uninterrupted reference of the tests that kill, resume or move the run.
+
+    Built once per test run, not once per pytest-xdist worker: under a file lock in the
+    directory the workers' temporary roots share, the first worker that needs it builds it
+    and the other waits for it (two builds at once, each with two Ray workers, on the same
+    two cores took twice as long as one). The tests only read it (or rerun it, which
+    computes nothing)."""
     pytest.importorskip("ray", reason="Ray is the optional extra graspsmith[cluster]; not installed")
+    from filelock import FileLock
+
     from graspsmith.cli.main import main
 
-    tmp = tmp_path_factory.mktemp("ds")
+    base = tmp_path_factory.getbasetemp()
+    # under xdist each worker's root is RUN/popen-gwN: RUN is this run's, shared by its workers
+    shared = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+    tmp = shared / "scale_dataset"
     out = tmp / "DATASET"
-    assert main(tiny.args(tmp, out)) == 0
+    with FileLock(str(shared / "scale_dataset.lock")):
+        if not (tmp / "built").exists():
+            tmp.mkdir(exist_ok=True)
+            assert main(tiny.args(tmp, out)) == 0
+            (tmp / "built").write_text("ok\n")
     return tmp, out
 
 

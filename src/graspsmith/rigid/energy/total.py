@@ -84,7 +84,8 @@ class GraspEnergy:
                 self.obj.signed_distance_grid(hp.surface_points, backend=backend))
         e_spen = self_penetration_energy(centers, radii, hand.self_collision_pairs, backend)
         if self.cfg.self_penetration == "geoms":
-            e_spen = e_spen + hand_in_hand_energy(hp.surface_points, hp.geom_origin, hp.geom_axes, hand)
+            e_spen = e_spen + self.cfg.self_geom_scale * hand_in_hand_energy(
+                hp.surface_points, hp.geom_origin, hp.geom_axes, hand)
         e_joints = joint_limit_energy(pose.q, hand.lower, hand.upper)
 
         total = (

@@ -47,6 +47,11 @@ class GraspEnergyCfg:
             (:func:`~graspsmith.rigid.energy.penetration.hand_in_hand_energy`; the spheres
             alone miss overlapping finger boxes). ``spheres``: the sphere overlap only (the
             reference's term; what every result before 2026-12-21 used).
+        self_geom_scale: with ``self_penetration="geoms"``, multiplies the geom part of
+            E_spen (default 1). 10 (a sample inside another link weighed as one inside the
+            object) left fewer overlaps but fewer grasps that DexGraspBench's evaluator
+            passes (LEAP 13/32, Allegro 5/32, Shadow 22/32 against 14, 10, 24 at 1; mustard
+            bottle, seed 0; docs/results_rigid.md).
         hand_sdf: how hand surface samples are tested against the object: ``grid`` (the
             trilinear 64-cube grid, ~2 mm error near the surface; the sampler's default:
             fast) or ``exact`` (the exact mesh distance at the samples the grid puts within
@@ -64,6 +69,7 @@ class GraspEnergyCfg:
     n_object_points: int = 2500
     penetration: str = "geoms"
     self_penetration: str = "geoms"
+    self_geom_scale: float = 1.0
     hand_sdf: str = "grid"
     exact_margin: float = 0.005
     backend: Backend = "auto"
@@ -72,6 +78,7 @@ class GraspEnergyCfg:
         check.int_at_least("n_object_points", self.n_object_points, 1)
         check.one_of("penetration", self.penetration, PENETRATION_MODELS)
         check.one_of("self_penetration", self.self_penetration, SELF_PENETRATION_MODELS)
+        check.nonneg("self_geom_scale", self.self_geom_scale)
         check.one_of("hand_sdf", self.hand_sdf, ("grid", "exact"))
         check.nonneg("exact_margin [m]", self.exact_margin)
         check_backend(self.backend)
