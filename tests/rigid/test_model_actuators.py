@@ -20,9 +20,14 @@ from graspsmith.rigid.evaluate.trial import GraspInput, run_trial
 REFUSED = {"ability": "thumb_q1",  # torque motors (ctrl is a force)
            "robotiq_3f": "finger_1_joint_2"}  # the file actuates each finger's joint 1 only
 
-#: ``config_fingerprint(EvaluateCfg().to_dict())`` before ``actuators`` existed (main at
-#: 7b6e3cf): a default report must keep its fingerprint, so old reports resume.
-DEFAULT_FINGERPRINT = "f7e650442ba9ccfa22976fb0d1a7bd7040a25b57a85b2e73fa2c2e51a8671a9c"
+#: ``config_fingerprint(EvaluateCfg().to_dict())`` since the ``dexgraspbench`` protocol's
+#: filter counts hand-hand contacts (``self_contacts_in_filter``, 750f9f1): a default report
+#: made before (f7e65044..., unchanged from 7b6e3cf to bb452f4) is refused as a different
+#: configuration, because its dexgraspbench verdicts would differ.
+DEFAULT_FINGERPRINT = "c154df390d75b53fd8120e6859577bd3ce38206981529dc43cc81cbdc5e53afb"
+#: The ``graspqp`` protocol alone, unchanged since before ``actuators`` existed (7b6e3cf):
+#: its reports still resume.
+GRASPQP_FINGERPRINT = "f055cb7aadcc3134a9607f84a35c1a77b1e71e75ba663dc10b51750ed50be854"
 
 
 @pytest.fixture(scope="module")
@@ -140,6 +145,8 @@ def test_hand_without_actuators_is_refused(hand_xmls, tmp_path):
 
 def test_default_config_is_unchanged_and_a_bad_value_is_refused():
     assert config_fingerprint(EvaluateCfg().to_dict()) == DEFAULT_FINGERPRINT
+    graspqp_only = EvaluateCfg(protocols=(ProtocolCfg.graspqp(),))
+    assert config_fingerprint(graspqp_only.to_dict()) == GRASPQP_FINGERPRINT
     assert EvaluateCfg(actuators="spec").to_dict() == EvaluateCfg().to_dict()
     assert EvaluateCfg(actuators="model").to_dict() == {**EvaluateCfg().to_dict(), "actuators": "model"}
     with pytest.raises(ConfigError, match=r"actuators must be one of \('spec', 'model'\), got 'shipped'"):

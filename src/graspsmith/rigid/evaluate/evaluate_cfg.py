@@ -201,10 +201,16 @@ class ProtocolCfg:
         raise ConfigError(f"protocol must be one of {PROTOCOLS}, got {name!r}")
 
     def to_dict(self) -> dict:
+        """JSON-able fields (``inf`` as null). ``self_contacts_in_filter`` appears only when
+        set: a protocol without it keeps the fingerprint of earlier versions, so its reports
+        resume, and a ``dexgraspbench`` report made before it (whose filter did not count
+        hand-hand contacts) is refused as a different configuration."""
         d = asdict(self)
         for k, v in d.items():
             if isinstance(v, float) and math.isinf(v):
                 d[k] = None  # JSON: inf -> null (off)
+        if not d["self_contacts_in_filter"]:
+            del d["self_contacts_in_filter"]
         return d
 
 
