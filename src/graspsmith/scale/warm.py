@@ -5,13 +5,14 @@ process that finds no cache for it, and the cache (``__pycache__/*.nbi``, ``*.nb
 the source) is written then. On a fresh clone none exists, and every process that starts
 before the first one has written it compiles all of them again: the two test workers, the
 CLI subprocesses of the tests and the Ray workers of the dataset tests, on the same two
-cores. Compiling the rigid pipeline's kernels took ~40 s of one core here (2026-12-21;
+cores. Compiling the rigid pipeline's kernels took ~67 s of one core here (2026-12-21;
 docs/benchmarks.md, "The test suite").
 
-``python -m graspsmith.scale.warm [rigid] [cloth]`` calls each kernel once on tiny inputs
-(a 3-step synthesis on a primitive, a neighbour search on random points). The test suite's
-controller runs the two parts in parallel before its workers start (tests/conftest.py);
-a user can run it after installing. A warm cache makes it a no-op apart from the imports.
+``python -m graspsmith.scale.warm [qp] [rigid] [cloth]`` calls each kernel once on tiny
+inputs (the force-closure QP; the rest of the rigid energy on Allegro poses around a box;
+a neighbour search on random points). The parts compile disjoint kernels, so the test
+suite's controller runs them in parallel before its workers start (tests/conftest.py); a
+user can run it after installing. ``is_warm`` tells whether anything is left to compile.
 """
 
 from __future__ import annotations
@@ -20,33 +21,75 @@ import re
 import sys
 import time
 
-PARTS = ("rigid", "cloth")
+PARTS = ("qp", "rigid", "cloth")
 _KERNEL = re.compile(r"^@numba\.njit", re.MULTILINE)
 
 
-def warm_rigid() -> None:
-    """Hand kinematics, SDF grid and mesh kernels, penetration searches, force closure and
-    the QP: one short synthesis (3 MALA* steps, 2 + 2 refinement steps) of 2 Allegro grasps
-    on a box."""
-    from graspsmith.rigid.optimize.mala_cfg import MalaCfg
-    from graspsmith.rigid.optimize.refine_cfg import RefineCfg
-    from graspsmith.rigid.synthesize import synthesize
-    from graspsmith.rigid.synthesize_cfg import SynthesisCfg
+def warm_qp() -> None:
+    """The force-closure energy and its QP (the largest part: ~43 s of one core here), with
+    gradients, on random contacts."""
+    import torch
 
-    synthesize(SynthesisCfg(hand="allegro", object="primitive:box", num_grasps=2, batch_size=2, seed=0,
-                            mala=MalaCfg().for_steps(3), checkpoint_every=0,
-                            refine=RefineCfg(n_steps=2, dense_steps=2, target_depth=0.0)))
-    # the sphere penetration model's search (an ablation, not on the default path)
-    import numpy as np
+    from graspsmith.rigid.energy.force_closure import force_closure_energy
+
+    g = torch.Generator().manual_seed(0)
+    p = torch.randn(2, 12, 3, generator=g).requires_grad_(True)
+    n = torch.nn.functional.normalize(torch.randn(2, 12, 3, generator=g), dim=-1)
+    ref = torch.nn.functional.normalize(torch.randn(2, 12, 3, generator=g), dim=-1)
+    force_closure_energy(p, n, torch.zeros(3), tangent_reference=ref).energy.sum().backward()
+
+
+def warm_rigid() -> None:
+    """Everything of the rigid pipeline but the QP (:func:`warm_qp`, run beside it): hand
+    kinematics with its backward, the exact and grid signed distances, the penetration
+    searches (hand geoms, spheres, self-penetration) and the dense gauge D, on Allegro
+    poses around a box."""
     import torch
 
     from graspsmith.geometry.point_clusters import PointClusters
-    from graspsmith.rigid.energy.penetration import object_in_hand_energy
+    from graspsmith.hands import load_hand
+    from graspsmith.objects import load_object
+    from graspsmith.rigid.energy.penetration import (
+        hand_in_hand_energy,
+        object_in_geoms_energy,
+        object_in_hand_energy,
+        self_penetration_energy,
+    )
+    from graspsmith.rigid.penetration_depth import PenetrationGauge
 
-    clusters = PointClusters.build(np.random.default_rng(0).uniform(-0.05, 0.05, size=(64, 3)), 8)
-    pts = torch.as_tensor(clusters.points)
-    object_in_hand_energy(pts, torch.zeros(1, 2, 3, dtype=pts.dtype), torch.full((2,), 0.02, dtype=pts.dtype),
-                          clusters)
+    hand = load_hand("allegro")
+    obj = load_object("primitive:box")
+    g = torch.Generator().manual_seed(0)
+    B = 2
+    dt = hand.lower.dtype
+    q = (hand.lower + torch.rand(B, hand.n_dof, generator=g, dtype=dt) * (hand.upper - hand.lower)).requires_grad_(True)
+    t = (0.05 * torch.randn(B, 3, generator=g, dtype=dt)).requires_grad_(True)
+    R = torch.eye(3, dtype=dt).expand(B, 3, 3).contiguous()
+    hp = hand.hand_points(t, R, q)
+    pts = obj.surface_points[:256].detach().cpu().to(torch.float64).numpy()
+    clusters = PointClusters.build(pts, 16)
+    opts = torch.as_tensor(clusters.points, dtype=dt)
+    total = (obj.signed_distance(hp.candidates).distance.sum()
+             + obj.signed_distance_grid(hp.surface_points).sum()
+             + object_in_geoms_energy(opts, hp.geom_origin, hp.geom_axes, hand.collision_geoms, clusters).sum()
+             + object_in_hand_energy(opts, hp.sphere_centers, hand.sphere_radii, clusters).sum()
+             + self_penetration_energy(hp.sphere_centers, hand.sphere_radii, hand.self_collision_pairs).sum()
+             + hand_in_hand_energy(hp.surface_points, hp.geom_origin, hp.geom_axes, hand).sum())
+    gauge = PenetrationGauge(hand, obj)
+    total = total + gauge.energy(t, R, q).sum()
+    total.backward()
+    gauge(t.detach(), R, q.detach())
+
+
+def warm_cloth() -> None:
+    """The cloth estimators' neighbour search and neighbour means."""
+    import numpy as np
+
+    from graspsmith.cloth.estimate.knn_kernels import knn, neighbour_means
+
+    pts = np.random.default_rng(0).uniform(size=(400, 3))
+    idx, _ = knn(pts, 8, with_distances=True)
+    neighbour_means(idx, pts, np.empty_like(pts))
 
 
 def kernel_modules() -> list:
@@ -70,17 +113,6 @@ def is_warm() -> bool:
     return True
 
 
-def warm_cloth() -> None:
-    """The cloth estimators' neighbour search and neighbour means."""
-    import numpy as np
-
-    from graspsmith.cloth.estimate.knn_kernels import knn, neighbour_means
-
-    pts = np.random.default_rng(0).uniform(size=(400, 3))
-    idx, _ = knn(pts, 8, with_distances=True)
-    neighbour_means(idx, pts, np.empty_like(pts))
-
-
 def main(argv: list[str] | None = None) -> int:
     parts = (argv if argv is not None else sys.argv[1:]) or list(PARTS)
     for p in parts:
@@ -89,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
             return 2
     for p in parts:
         t0 = time.perf_counter()
-        {"rigid": warm_rigid, "cloth": warm_cloth}[p]()
+        {"qp": warm_qp, "rigid": warm_rigid, "cloth": warm_cloth}[p]()
         print(f"graspsmith.scale.warm: {p} kernels ready in {time.perf_counter() - t0:.1f} s", file=sys.stderr)  # noqa: T201
     return 0
 
@@ -98,4 +130,4 @@ if __name__ == "__main__":
     raise SystemExit(main())
 
 
-__all__ = ["PARTS", "is_warm", "kernel_modules", "main", "warm_cloth", "warm_rigid"]
+__all__ = ["PARTS", "is_warm", "kernel_modules", "main", "warm_cloth", "warm_qp", "warm_rigid"]
