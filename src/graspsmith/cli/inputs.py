@@ -123,8 +123,9 @@ def force_closure_cfg(name: str):
 #: the two equal).
 SQUEEZE_CHOICES = ("geometric", "normal", "wrench")
 STIFFNESS_CHOICES = ("model", "softest")
-#: ``--energy`` (the force-closure variants) and ``--self-penetration`` choices, as in
-#: :mod:`graspsmith.rigid.energy.force_closure_cfg` / ``total_cfg`` (a test keeps them equal).
+#: ``--self-penetration`` choices: ``SELF_PENETRATION_MODELS`` of
+#: :mod:`graspsmith.rigid.energy.total_cfg` (which imports torch), repeated likewise (a test
+#: keeps the two equal).
 SELF_PENETRATION_CHOICES = ("geoms", "spheres")
 
 

@@ -55,6 +55,9 @@ class HandModel:
             (:func:`graspsmith.hands.self_collision.collidable_link_pairs`).
         self_test_mask: (Q, G) bool: the geom-based self-penetration term tests surface
             sample ``i`` against collision geom ``j`` (their links collide in MuJoCo).
+        geom_shape: the collision geoms as tensors: (G,) long kind, (G, 3) size [m],
+            (G, F, 4) hull planes, (G, 3) bounding-ball centre (geom frame) [m], (G,) its
+            radius [m] (``collision_geoms``' arrays).
     """
 
     def __init__(self, spec: HandSpec, tensor_cfg: TensorCfg | None = None) -> None:
@@ -157,6 +160,10 @@ class HandModel:
         self.collidable_link_pairs = collidable_link_pairs(self.mj_model, list(self.tree.body_ids))
         self.self_test_mask = torch.tensor(
             self_test_mask(self.collidable_link_pairs, data.surf_link, cg.link), device=dev)
+        # the geoms' shapes as tensors, for that term's exact depths (the energy's dtype/device)
+        self.geom_shape = (torch.tensor(cg.kind, dtype=torch.long, device=dev), torch.tensor(cg.size, **kw),
+                           torch.tensor(cg.planes, **kw), torch.tensor(cg.bound_center, **kw),
+                           torch.tensor(cg.bound_radius, **kw))
         # All of hand_points' vectors in one set, for the fused CPU kinematics: candidates,
         # their normals and link x-axes, sphere centres, surface samples, geom origins, and
         # the three axes of every geom.

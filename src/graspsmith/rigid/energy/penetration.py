@@ -261,20 +261,6 @@ def geom_depth(x: torch.Tensor, g: torch.Tensor, kind: torch.Tensor, size: torch
     return depth
 
 
-def _geom_tensors(hand: HandModel, dtype: torch.dtype, device: torch.device) -> tuple[torch.Tensor, ...]:
-    """The hand's geom kinds, sizes, hull planes and bounding balls as tensors (cached on the hand)."""
-    cache = hand.__dict__.setdefault("_geom_tensor_cache", {})
-    key = (dtype, str(device))
-    if key not in cache:
-        cg = hand.collision_geoms
-        cache[key] = (torch.as_tensor(cg.kind, device=device),
-                      torch.as_tensor(cg.size, dtype=dtype, device=device),
-                      torch.as_tensor(cg.planes, dtype=dtype, device=device),
-                      torch.as_tensor(cg.bound_center, dtype=dtype, device=device),
-                      torch.as_tensor(cg.bound_radius, dtype=dtype, device=device))
-    return cache[key]
-
-
 def hand_in_hand_energy(surface_points: torch.Tensor, geom_origin: torch.Tensor, geom_axes: torch.Tensor,
                         hand: HandModel) -> torch.Tensor:
     """Depth of the hand's surface samples inside the collision geoms of the links MuJoCo
@@ -291,13 +277,13 @@ def hand_in_hand_energy(surface_points: torch.Tensor, geom_origin: torch.Tensor,
     Args:
         surface_points: (B, Q, 3) hand surface samples, object frame [m] (``HandPoints.surface_points``).
         geom_origin: (B, G, 3) geom origins [m]; geom_axes: (B, G, 3, 3) their axes (columns).
-        hand: the hand (its self-test mask and the geoms' shapes).
+        hand: the hand (its ``self_test_mask`` and ``geom_shape``; same dtype and device).
     Returns:
         (B,) summed depth [m] of the samples inside the geoms they are tested against.
     """
     B = surface_points.shape[0]
     out = surface_points.new_zeros(B)
-    kind, size, planes, g_center, g_radius = _geom_tensors(hand, surface_points.dtype, surface_points.device)
+    kind, size, planes, g_center, g_radius = hand.geom_shape
     with torch.no_grad():
         sp = surface_points.detach()
         gc = geom_origin.detach() + (geom_axes.detach() @ g_center.unsqueeze(-1)).squeeze(-1)  # (B, G, 3)

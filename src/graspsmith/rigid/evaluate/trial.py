@@ -149,8 +149,7 @@ def _angle(q0: np.ndarray, q1: np.ndarray) -> float:
 def _grasp_into(scene: GraspScene, g: GraspInput, proto: ProtocolCfg,
                 observe: StepObserver | None = None) -> tuple[bool, float, float]:
     """Reset, then run the stages up to the squeezed state. Returns (stable, deepest
-    hand-object contact [m], deepest hand-hand contact [m]) at the first simulated pose; with
-    ``proto.self_contacts_in_filter`` the second is the larger of the two."""
+    hand-object contact [m], deepest hand-hand contact [m]) at the first simulated pose."""
     m, d = scene.model, scene.data
     start_qpos = g.pregrasp_qpos if proto.use_pregrasp and g.pregrasp_qpos is not None else g.qpos
     set_grasp_pose(scene, g, start_qpos)
