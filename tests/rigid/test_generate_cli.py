@@ -261,3 +261,15 @@ def test_self_penetration_flag_reaches_the_run_config(tmp_path, capsys):
         _run(tmp_path, "--self-penetration", "boxes", out="bad")
     assert "invalid choice: 'boxes'" in capsys.readouterr().err
     assert not (tmp_path / "bad").exists()
+
+
+def test_self_contact_steps_flag_reaches_the_run_config(tmp_path, capsys):
+    """``--self-contact-steps 0`` switches the refinement's self-contact phase off and is
+    recorded in the run's config (the default is 300); a negative count is one clear line."""
+    assert _run(tmp_path, "--self-contact-steps", "0", out="off") == 0
+    capsys.readouterr()
+    refine = json.loads((tmp_path / "off" / "meta.json").read_text())["config"]["refine"]
+    assert refine["self_steps"] == 0 and refine["n_steps"] == 2
+    assert _run(tmp_path, "--self-contact-steps", "-1", out="bad") != 0
+    assert "self_steps must be >= 0, got -1" in capsys.readouterr().err
+    assert not (tmp_path / "bad").exists()

@@ -146,6 +146,25 @@ def energy_cfg(args):
     return GraspEnergyCfg(force_closure=force_closure_cfg(args.energy), self_penetration=args.self_penetration)
 
 
+def add_refine_args(parser) -> None:
+    """``--refine-steps`` and ``--self-contact-steps``: the final refinement's phases
+    (:class:`~graspsmith.rigid.optimize.refine_cfg.RefineCfg`)."""
+    parser.add_argument("--refine-steps", type=int, default=300,
+                        help="final refinement steps after MALA* (default 300; 0: no refinement): the "
+                             "hand is moved out of the object with the contacts kept")
+    parser.add_argument("--self-contact-steps", type=int, default=300,
+                        help="steps of the refinement's self-contact phase, for grasps in which MuJoCo "
+                             "finds the hand's own geoms more than 1 mm into each other (default 300; "
+                             "0: none; runs with --self-penetration geoms only)")
+
+
+def refine_cfg(args):
+    """The :class:`~graspsmith.rigid.optimize.refine_cfg.RefineCfg` of ``add_refine_args``' flags."""
+    from graspsmith.rigid.optimize.refine_cfg import RefineCfg
+
+    return RefineCfg(n_steps=args.refine_steps, self_steps=args.self_contact_steps)
+
+
 def add_squeeze_args(parser) -> None:
     """``--squeeze``, ``--squeeze-force`` and ``--stiffness``: the stored squeeze's rule
     (:class:`~graspsmith.rigid.stages.StageCfg`)."""

@@ -12,7 +12,7 @@ SMALL_BATCH = 64
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from graspsmith.cli.inputs import add_energy_args, add_squeeze_args
+    from graspsmith.cli.inputs import add_energy_args, add_refine_args, add_squeeze_args
 
     parser = sub.add_parser("rigid", help="rigid-object grasp synthesis (GraspQP)")
     rsub = parser.add_subparsers(dest="rigid_command", required=True, metavar="RIGID_COMMAND")
@@ -33,9 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--batch-size", type=int, default=32, help="grasps optimised together (default 32)")
     g.add_argument("--steps", type=int, default=7000, help="MALA* steps per batch (default 7000)")
     g.add_argument("--contacts", type=int, default=12, help="contacts per grasp (default 12)")
-    g.add_argument("--refine-steps", type=int, default=300,
-                   help="final refinement steps after MALA* (default 300; 0: none): the hand is "
-                        "moved out of the object with the contacts kept")
+    add_refine_args(g)
     g.add_argument("--seed", type=int, default=0)
     g.add_argument("--optimizer", default="mala_star", choices=["mala_star", "mala"],
                    help="mala = no adaptive temperature, no resets (ablation)")
@@ -89,10 +87,9 @@ def _generate(args: argparse.Namespace) -> int:
 
     import torch
 
-    from graspsmith.cli.inputs import energy_cfg
+    from graspsmith.cli.inputs import energy_cfg, refine_cfg
     from graspsmith.cli.progress import SynthesisBar
     from graspsmith.rigid.optimize.mala_cfg import MalaCfg
-    from graspsmith.rigid.optimize.refine_cfg import RefineCfg
     from graspsmith.rigid.synthesize import synthesize
     from graspsmith.rigid.synthesize_cfg import SynthesisCfg
 
@@ -113,7 +110,7 @@ def _generate(args: argparse.Namespace) -> int:
         dtype=args.dtype,
         mala=mala,
         energy=energy_cfg(args),
-        refine=RefineCfg(n_steps=args.refine_steps),
+        refine=refine_cfg(args),
         stages=stages,
     )
     bar = SynthesisBar(cfg.n_batches, cfg.mala.n_steps, cfg.refine.n_steps, disable=args.no_progress,

@@ -12,7 +12,7 @@ MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb", ".gltf")
 
 
 def register(rsub: argparse._SubParsersAction) -> None:
-    from graspsmith.cli.inputs import add_energy_args, add_squeeze_args
+    from graspsmith.cli.inputs import add_energy_args, add_refine_args, add_squeeze_args
 
     d = rsub.add_parser(
         "dataset",
@@ -34,7 +34,7 @@ def register(rsub: argparse._SubParsersAction) -> None:
                    help="grasps per work unit (seed chunk; default 32)")
     d.add_argument("--batch-size", type=int, default=32, help="grasps optimised together (default 32)")
     d.add_argument("--steps", type=int, default=7000, help="MALA* steps per batch (default 7000)")
-    d.add_argument("--refine-steps", type=int, default=300, help="refinement steps (default 300)")
+    add_refine_args(d)
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--optimizer", default="mala_star", choices=["mala_star", "mala"],
                    help="mala = no adaptive temperature, no resets (ablation)")
@@ -134,10 +134,9 @@ def _dataset(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
-    from graspsmith.cli.inputs import energy_cfg
+    from graspsmith.cli.inputs import energy_cfg, refine_cfg
     from graspsmith.rigid.evaluate.evaluate_cfg import EvaluateCfg, ProtocolCfg
     from graspsmith.rigid.optimize.mala_cfg import MalaCfg
-    from graspsmith.rigid.optimize.refine_cfg import RefineCfg
     from graspsmith.rigid.synthesize_cfg import SynthesisCfg
     from graspsmith.scale.dataset import run_dataset
     from graspsmith.scale.dataset_cfg import DatasetCfg
@@ -150,7 +149,7 @@ def _dataset(args: argparse.Namespace) -> int:
         grasps_per_unit=args.grasps_per_unit,
         base=SynthesisCfg(batch_size=args.batch_size, seed=args.seed, mala=mala,
                           energy=energy_cfg(args),
-                          refine=RefineCfg(n_steps=args.refine_steps), stages=stages),
+                          refine=refine_cfg(args), stages=stages),
         evaluation=EvaluateCfg(protocols=protocols))
     bar = tqdm(total=0, desc="units", unit="unit", disable=args.no_progress, file=sys.stderr)
     failed = [0]

@@ -47,6 +47,7 @@ from graspsmith.rigid.optimize.refine import refine
 from graspsmith.rigid.penetration_depth import PenetrationGauge
 from graspsmith.rigid.pose import HandPose
 from graspsmith.rigid.run_hand import spec_record, store_hand_spec
+from graspsmith.rigid.self_contact_gauge import SelfContactGauge
 from graspsmith.rigid.stages import grasp_stages
 from graspsmith.rigid.synthesize_cfg import SynthesisCfg
 from graspsmith.tensor_cfg import TensorCfg
@@ -100,6 +101,7 @@ class GraspSynthesizer:
         self.frozen_q = self.init.frozen  # (D,) joints the grasp type keeps at the open pose
         self.frozen_dims = HandPose.frozen_dims(self.frozen_q)
         self.gauge = PenetrationGauge(self.hand, self.obj)
+        self.self_gauge = SelfContactGauge(self.hand)
         self.last_history: list[StepStats] = []
 
     def batch_sizes(self) -> list[int]:
@@ -153,7 +155,7 @@ class GraspSynthesizer:
             nan = float("nan")
             stats_end = sampler.history[-1] if sampler.history else StepStats(cfg.mala.n_steps, nan, nan, nan, 0, nan, nan)
             refined = refine(self.energy, sampler.pose, sampler.idx, self.frozen_dims, cfg.refine, refine_progress,
-                             gauge=self.gauge)
+                             gauge=self.gauge, self_gauge=self.self_gauge)
             sampler.set_pose(refined)
         self.last_history = list(sampler.history)
         return self.to_grasp_set(sampler, first_id=k * cfg.batch_size, seed=cfg.seed + k,

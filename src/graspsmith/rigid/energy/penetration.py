@@ -267,12 +267,8 @@ def hand_in_hand_energy(surface_points: torch.Tensor, geom_origin: torch.Tensor,
     collides them with (self-penetration on the geoms MuJoCo collides).
 
     Sample ``i`` is tested against geom ``j`` where ``hand.self_test_mask[i, j]`` (their
-    links collide in MuJoCo, :func:`graspsmith.hands.self_collision.self_test_mask`). The
-    samples outside a geom's bounding ball are skipped and the rest are tested exactly (on
-    CPU by a compiled loop, :func:`~graspsmith.rigid.energy.geom_penetration_kernels.geom_depths`,
-    on other devices by :func:`geom_depth`); this search runs without autograd, and only the
-    penetrating samples are differentiated (so value and gradient are those of testing every
-    allowed sample-geom pair).
+    links collide in MuJoCo, :func:`graspsmith.hands.self_collision.self_test_mask`);
+    :func:`points_in_geoms_energy` does the test.
 
     Args:
         surface_points: (B, Q, 3) hand surface samples, object frame [m] (``HandPoints.surface_points``).
@@ -281,13 +277,35 @@ def hand_in_hand_energy(surface_points: torch.Tensor, geom_origin: torch.Tensor,
     Returns:
         (B,) summed depth [m] of the samples inside the geoms they are tested against.
     """
-    B = surface_points.shape[0]
-    out = surface_points.new_zeros(B)
+    return points_in_geoms_energy(surface_points, hand.self_test_mask, geom_origin, geom_axes, hand)
+
+
+def points_in_geoms_energy(points: torch.Tensor, test_mask: torch.Tensor, geom_origin: torch.Tensor,
+                           geom_axes: torch.Tensor, hand: HandModel) -> torch.Tensor:
+    """Summed depth of points inside the hand's collision geoms they are tested against.
+
+    The points outside a geom's bounding ball are skipped and the rest are tested exactly
+    (on CPU by a compiled loop,
+    :func:`~graspsmith.rigid.energy.geom_penetration_kernels.geom_depths`, on other devices
+    by :func:`geom_depth`); this search runs without autograd, and only the penetrating
+    points are differentiated (so value and gradient are those of testing every allowed
+    point-geom pair).
+
+    Args:
+        points: (B, Q, 3) points, object frame [m].
+        test_mask: (Q, G) bool, which point is tested against which geom.
+        geom_origin: (B, G, 3) geom origins [m]; geom_axes: (B, G, 3, 3) their axes (columns).
+        hand: the hand whose ``geom_shape`` and ``collision_geoms`` the geoms are.
+    Returns:
+        (B,) summed depth [m] of the points inside the geoms they are tested against.
+    """
+    B = points.shape[0]
+    out = points.new_zeros(B)
     kind, size, planes, g_center, g_radius = hand.geom_shape
     with torch.no_grad():
-        sp = surface_points.detach()
+        sp = points.detach()
         gc = geom_origin.detach() + (geom_axes.detach() @ g_center.unsqueeze(-1)).squeeze(-1)  # (B, G, 3)
-        near = (torch.cdist(sp, gc) < g_radius) & hand.self_test_mask  # (B, Q, G)
+        near = (torch.cdist(sp, gc) < g_radius) & test_mask  # (B, Q, G)
         bb, q, g = torch.nonzero(near, as_tuple=True)
         x = ((sp[bb, q] - geom_origin[bb, g]).unsqueeze(-2) @ geom_axes[bb, g]).squeeze(-2)
         if x.device.type == "cpu":  # compiled, stops at a hull's first separating plane
@@ -297,8 +315,8 @@ def hand_in_hand_energy(surface_points: torch.Tensor, geom_origin: torch.Tensor,
             hit = geom_depth(x, g, kind, size, planes) > 0
         bb, q, g = bb[hit], q[hit], g[hit]
     if bb.numel() == 0:
-        return out + 0.0 * surface_points.sum()
-    x = ((surface_points[bb, q] - geom_origin[bb, g]).unsqueeze(-2) @ geom_axes[bb, g]).squeeze(-2)
+        return out + 0.0 * points.sum()
+    x = ((points[bb, q] - geom_origin[bb, g]).unsqueeze(-2) @ geom_axes[bb, g]).squeeze(-2)
     depth = geom_depth(x, g, kind, size, planes).clamp_min(0.0)
     return out.index_add(0, bb, depth)
 
@@ -340,5 +358,6 @@ __all__ = [
     "object_in_geoms_depth",
     "object_in_geoms_energy",
     "object_in_hand_energy",
+    "points_in_geoms_energy",
     "self_penetration_energy",
 ]

@@ -30,7 +30,18 @@ of lowest objective (its own state included, so the objective never rises), and 
 the dense descent runs again. The released state is kept only where the gauge's D fell (the
 objective weighs surface samples, D is the deepest point, and on a clamp's jaw through a pad
 the two disagree). A grasp that never goes above ``target_depth`` is not touched.
-Deterministic: no randomness.
+
+Last, the self-contact phase (with the geom self-penetration term): a grasp in which MuJoCo
+finds a hand-hand contact deeper than ``cfg.self_target``
+(:class:`~graspsmith.rigid.self_contact_gauge.SelfContactGauge`) runs ``cfg.self_steps`` more
+Adam steps on the dense objective plus a dense self-contact energy weighted
+``cfg.self_weight`` times the refinement's self-penetration weight; the joints step at the
+larger ``cfg.self_learning_rate``, the root at ``cfg.self_root_scale`` times it, and the
+lowest objective seen along the way is taken. The sampler's term,
+48 samples per link at the refinement's step size, left neighbouring fingers crossed through
+each other (LEAP on the banana: up to 29 mm); this phase is what removes most of it. Its
+state is kept only where MuJoCo's deepest self-contact fell and D did not rise above
+``max(D before, target_depth)``. Deterministic: no randomness.
 """
 
 from __future__ import annotations
@@ -39,12 +50,14 @@ from collections.abc import Callable
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
+import numpy as np
 import torch
 
 from graspsmith.rigid.energy.total import GraspEnergy
 from graspsmith.rigid.optimize.refine_cfg import RefineCfg
 from graspsmith.rigid.penetration_depth import PenetrationGauge
 from graspsmith.rigid.pose import HandPose
+from graspsmith.rigid.self_contact_gauge import SelfContactGauge
 
 if TYPE_CHECKING:
     from graspsmith.hands.model import HandModel
@@ -68,19 +81,25 @@ def refinement_energy(energy: GraspEnergy, cfg: RefineCfg) -> GraspEnergy:
 
 def _descend(objective: Objective, x0: torch.Tensor, contact_idx: torch.Tensor, frozen_dims: torch.Tensor,
              n_steps: int, lr: float, progress: Callable[[int], None] | None,
-             clamp: Callable[[torch.Tensor], torch.Tensor]) -> torch.Tensor:
+             clamp: Callable[[torch.Tensor], torch.Tensor], keep_best: bool = False) -> torch.Tensor:
     """Adam on the flat poses ``x0`` (B, 9 + D), the joints projected by ``clamp`` after every
-    step; rows whose objective did not go down keep ``x0``."""
+    step; rows whose objective did not go down keep ``x0``. With ``keep_best`` each row
+    ends at the lowest objective among its iterates (a larger step size overshoots)."""
     x = x0.clone().requires_grad_(True)
     opt = torch.optim.Adam([x], lr=lr)
     with torch.no_grad():
         start = objective(HandPose.from_flat(x0), contact_idx)
+    best_x, best_value = x0.clone(), start.clone()
     for k in range(n_steps):
         opt.zero_grad()
         with torch.enable_grad():
             total = objective(HandPose.from_flat(x), contact_idx)
             finite = torch.isfinite(total)
             torch.where(finite, total, torch.zeros_like(total)).sum().backward()
+        if keep_best:
+            with torch.no_grad():
+                lower = finite & (total.detach() < best_value)
+                best_x[lower], best_value[lower] = x.detach()[lower], total.detach()[lower]
         assert x.grad is not None
         x.grad[:, frozen_dims] = 0.0
         x.grad[~finite] = 0.0
@@ -92,13 +111,16 @@ def _descend(objective: Objective, x0: torch.Tensor, contact_idx: torch.Tensor, 
             progress(k + 1)
     with torch.no_grad():
         end = objective(HandPose.from_flat(x.detach()), contact_idx)
+    if keep_best:
+        lower = torch.isfinite(end) & (end < best_value)
+        return torch.where(lower.unsqueeze(-1), x.detach(), best_x)
     better = torch.isfinite(end) & (end < start)
     return torch.where(better.unsqueeze(-1), x.detach(), x0)
 
 
 def refine(energy: GraspEnergy, pose: HandPose, contact_idx: torch.Tensor, frozen_dims: torch.Tensor,
            cfg: RefineCfg, progress: Callable[[int], None] | None = None,
-           gauge: PenetrationGauge | None = None) -> HandPose:
+           gauge: PenetrationGauge | None = None, self_gauge: SelfContactGauge | None = None) -> HandPose:
     """Refine a batch of grasps (see the module docstring).
 
     Args:
@@ -106,16 +128,79 @@ def refine(energy: GraspEnergy, pose: HandPose, contact_idx: torch.Tensor, froze
         pose: the grasps after MALA*.
         contact_idx: (B, C) their contact indices (kept).
         frozen_dims: (9 + D,) bool entries of the flat pose that do not move.
-        cfg: steps, learning rate, weight scales, the dense phase.
+        cfg: steps, learning rate, weight scales, the dense and self-contact phases.
         progress: called with the step number after every step of the first phase.
         gauge: the D gauge of the dense phase; built from ``energy``'s hand and object when
             None and needed.
+        self_gauge: the self-contact gauge of the last phase; built from ``energy``'s hand
+            when None and needed.
     Returns:
         The refined poses (a grasp whose refinement energy did not go down keeps its pose).
     """
     if cfg.n_steps == 0:
         return pose
     e_ref = refinement_energy(energy, cfg)
+    x = _refine_object_contact(energy, e_ref, pose, contact_idx, frozen_dims, cfg, progress, gauge)
+    if cfg.self_steps == 0 or energy.cfg.self_penetration != "geoms":
+        return HandPose.from_flat(x)
+    if gauge is None:
+        gauge = PenetrationGauge(energy.hand, energy.obj)
+    if self_gauge is None:
+        self_gauge = SelfContactGauge(energy.hand)
+    return HandPose.from_flat(_self_contact_phase(energy, e_ref, x, contact_idx, frozen_dims, cfg, gauge, self_gauge))
+
+
+def _dense_objective(energy: GraspEnergy, e_ref: GraspEnergy, cfg: RefineCfg, gauge: PenetrationGauge) -> Objective:
+    """The dense phase's objective: the refinement energy plus the gauge's dense penetration."""
+    w_dense = energy.cfg.weights.pen * cfg.pen_scale * cfg.dense_weight
+
+    def dense(p: HandPose, idx: torch.Tensor) -> torch.Tensor:
+        return e_ref(p, idx).total + w_dense * gauge.energy(p.translation, p.rotation, p.q)
+
+    return dense
+
+
+def _self_contact_phase(energy: GraspEnergy, e_ref: GraspEnergy, x: torch.Tensor, contact_idx: torch.Tensor,
+                        frozen_dims: torch.Tensor, cfg: RefineCfg, gauge: PenetrationGauge,
+                        self_gauge: SelfContactGauge) -> torch.Tensor:
+    """The self-contact phase on the flat poses ``x`` (B, 9 + D) (module docstring)."""
+    depth0 = self_gauge(HandPose.from_flat(x).q)
+    rows = torch.as_tensor(np.nonzero(depth0 > cfg.self_target)[0], dtype=torch.long, device=x.device)
+    if rows.numel() == 0:
+        return x
+    dense = _dense_objective(energy, e_ref, cfg, gauge)
+    w_self = energy.cfg.weights.spen * cfg.pen_scale * cfg.self_weight
+
+    def objective(p: HandPose, idx: torch.Tensor) -> torch.Tensor:
+        return dense(p, idx) + w_self * self_gauge.energy(p.translation, p.rotation, p.q)
+
+    before = x[rows]
+    # Adam steps every entry by about the learning rate: the joints by self_learning_rate, the
+    # root (translation [m], rot6d) by self_root_scale times it, through x = x0 + s (y - x0)
+    s = torch.ones(x.shape[1], dtype=x.dtype, device=x.device)
+    s[:HandPose.ROOT_SIZE] = cfg.self_root_scale
+
+    def stepped(p: HandPose, idx: torch.Tensor) -> torch.Tensor:
+        return objective(HandPose.from_flat(before + s * (p.flat() - before)), idx)
+
+    y = _descend(stepped, before, contact_idx[rows], frozen_dims, cfg.self_steps, cfg.self_learning_rate,
+                 None, energy.hand.clamp, keep_best=True)
+    after = before + s * (y - before)
+    pb, pa = HandPose.from_flat(before), HandPose.from_flat(after)
+    r = rows.cpu().numpy()
+    fell = self_gauge(pa.q) < depth0[r]
+    d_after = gauge(pa.translation, pa.rotation, pa.q)
+    d_limit = np.maximum(gauge(pb.translation, pb.rotation, pb.q), cfg.target_depth)
+    keep = torch.as_tensor(fell & (d_after <= d_limit), device=x.device)
+    x = x.clone()
+    x[rows] = torch.where(keep.unsqueeze(-1), after, before)
+    return x
+
+
+def _refine_object_contact(energy: GraspEnergy, e_ref: GraspEnergy, pose: HandPose, contact_idx: torch.Tensor,
+                           frozen_dims: torch.Tensor, cfg: RefineCfg, progress: Callable[[int], None] | None,
+                           gauge: PenetrationGauge | None) -> torch.Tensor:
+    """The first phase, the dense phase and the release (module docstring): (B, 9 + D) flat poses."""
 
     def sparse(p: HandPose, idx: torch.Tensor) -> torch.Tensor:
         return e_ref(p, idx).total
@@ -123,18 +208,15 @@ def refine(energy: GraspEnergy, pose: HandPose, contact_idx: torch.Tensor, froze
     x = _descend(sparse, pose.flat().detach(), contact_idx, frozen_dims, cfg.n_steps, cfg.learning_rate,
                  progress, energy.hand.clamp)
     if cfg.dense_steps == 0:
-        return HandPose.from_flat(x)
+        return x
     if gauge is None:
         gauge = PenetrationGauge(energy.hand, energy.obj)
     p = HandPose.from_flat(x)
     deep = torch.as_tensor(gauge(p.translation, p.rotation, p.q) > cfg.target_depth, device=x.device)
     if not bool(deep.any()):
-        return p
-    w_dense = energy.cfg.weights.pen * cfg.pen_scale * cfg.dense_weight
+        return x
     g = gauge
-
-    def dense(p: HandPose, idx: torch.Tensor) -> torch.Tensor:
-        return e_ref(p, idx).total + w_dense * g.energy(p.translation, p.rotation, p.q)
+    dense = _dense_objective(energy, e_ref, cfg, gauge)
 
     rows = torch.nonzero(deep, as_tuple=True)[0]
     x = x.clone()
@@ -145,7 +227,7 @@ def refine(energy: GraspEnergy, pose: HandPose, contact_idx: torch.Tensor, froze
     is_stuck = depth > cfg.target_depth
     stuck, stuck_depth = rows[is_stuck], depth[is_stuck]
     if stuck.numel() == 0:
-        return HandPose.from_flat(x)
+        return x
     released, moved = release(dense, x[stuck], contact_idx[stuck], frozen_dims, energy.hand)
     rows = stuck[moved]
     if rows.numel():
@@ -156,7 +238,7 @@ def refine(energy: GraspEnergy, pose: HandPose, contact_idx: torch.Tensor, froze
         # the objective is the surface-sample energy, D the gauge's: keep a release only where D fell
         deeper = torch.as_tensor(g(pa.translation, pa.rotation, pa.q), device=x.device) >= stuck_depth[moved]
         x[rows] = torch.where(deeper.unsqueeze(-1), before, after)
-    return HandPose.from_flat(x)
+    return x
 
 
 def release(objective: Objective, x0: torch.Tensor, contact_idx: torch.Tensor, frozen_dims: torch.Tensor,
