@@ -107,7 +107,7 @@ def test_dense_energy_gradient_float64():
     R = p.rotation.detach()
     q = p.q.detach().clone().requires_grad_(True)
     t = p.translation.detach()
-    assert float(g.energy(t, R, q)[0]) > 0
+    assert float(g.energy(t, R, q.detach())[0]) > 0
     assert torch.autograd.gradcheck(lambda x: g.energy(t, R, x), (q,), eps=1e-7, atol=1e-6)
 
 
