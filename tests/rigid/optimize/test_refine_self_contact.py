@@ -1,9 +1,10 @@
 """The refinement's self-contact phase: neighbouring fingers crossed through each other are
 pulled apart, measured by the contacts MuJoCo itself finds between the hand's geoms.
 
-The crossed grasp is one the default refinement left (leap on ycb:011_banana, seed 0,
-7000 MALA* steps, the geom self-penetration term, before this phase existed; grasp 0): the
-index and middle fingers' medial links overlap by 22.9 mm in MuJoCo."""
+The crossed grasps are two the default refinement left (leap on ycb:011_banana, seed 0,
+7000 MALA* steps, the geom self-penetration term, before this phase existed): in grasp 0 the
+index and middle fingers' medial links overlap by 22.9 mm in MuJoCo, which the descent
+undoes; in grasp 8 by 29.1 mm, which only opening a finger undoes (``release_finger``)."""
 
 from __future__ import annotations
 
@@ -36,40 +37,65 @@ Q = [0.2557191252708435, 0.25932565331459045, 0.4564531147480011, 0.958539605140
      0.7194452285766602, 0.2714213728904724, 1.4377585649490356, 0.3601546585559845, 0.3545866906642914,
      0.9652100205421448]
 CONTACTS = [91, 25, 19, 59, 42, 69, 92, 63, 15, 15, 23, 59]
+#: Grasp 8 of the same run.
+TRANSLATION_8 = [-0.03306254372000694, -0.030583398416638374, -0.0435461588203907]
+QUATERNION_8 = [0.1020120233297348, -0.9148147106170654, -0.3850870728492737, 0.0664498507976532]
+Q_8 = [0.06933313608169556, 0.4282756447792053, 0.042509883642196655, 0.26077693700790405, 0.025198986753821373,
+       -0.5025075674057007, 0.2943241000175476, 0.6454694867134094, 0.11192002892494202, -0.07043271511793137,
+       0.12282586842775345, 0.6259927153587341, 0.7693645358085632, 0.6645253896713257, 0.5798152089118958,
+       0.6571672558784485]
+CONTACTS_8 = [21, 65, 46, 43, 49, 46, 50, 67, 16, 46, 27, 21]
 
 
-def _pose(tcfg: TensorCfg) -> HandPose:
+def _pose(tcfg: TensorCfg, both: bool = False) -> HandPose:
     kw = tcfg.kw
-    R = quat_to_matrix(torch.tensor([QUATERNION], **kw))
-    return HandPose(torch.tensor([TRANSLATION], **kw), matrix_to_rot6d(R), torch.tensor([Q], **kw))
+    t, quat, q = [TRANSLATION], [QUATERNION], [Q]
+    if both:
+        t, quat, q = t + [TRANSLATION_8], quat + [QUATERNION_8], q + [Q_8]
+    R = quat_to_matrix(torch.tensor(quat, **kw))
+    return HandPose(torch.tensor(t, **kw), matrix_to_rot6d(R), torch.tensor(q, **kw))
 
 
 @pytest.fixture(scope="module")
 def crossed():
     hand = load_hand("leap", tensor_cfg=F32)
     obj = load_object("ycb:011_banana", tensor_cfg=F32)
-    return hand, obj, _pose(F32), torch.tensor([CONTACTS])
+    return hand, obj, _pose(F32, both=True), torch.tensor([CONTACTS, CONTACTS_8])
 
 
 def test_the_phase_uncrosses_the_fingers_without_pushing_into_the_object(crossed):
     hand, obj, pose, idx = crossed
     self_gauge = SelfContactGauge(hand)
     gauge = PenetrationGauge(hand, obj, n_object_samples=8000)
-    s0 = float(self_gauge(pose.q)[0])
-    d0 = float(gauge(pose.translation, pose.rotation, pose.q)[0])
-    assert s0 > 0.02  # 22.9 mm in MuJoCo
+    s0 = self_gauge(pose.q)
+    d0 = gauge(pose.translation, pose.rotation, pose.q)
+    assert (s0 > 0.02).all()  # 22.9 and 29.1 mm in MuJoCo
     frozen = HandPose.frozen_dims(torch.zeros(hand.n_dof, dtype=torch.bool))
     cfg = RefineCfg(n_steps=1, dense_steps=0)
     out = refine(GraspEnergy(hand, obj), pose, idx, frozen, cfg, gauge=gauge, self_gauge=self_gauge)
-    s1 = float(self_gauge(out.q)[0])
-    d1 = float(gauge(out.translation, out.rotation, out.q)[0])
-    assert s1 < 0.004, f"MuJoCo's deepest self-contact {s0 * 1e3:.1f} mm -> {s1 * 1e3:.1f} mm"
-    assert d1 <= max(d0, cfg.target_depth) + 1e-9
+    s1 = self_gauge(out.q)
+    d1 = gauge(out.translation, out.rotation, out.q)
+    assert (s1 < 0.004).all(), f"MuJoCo's deepest self-contact {s0 * 1e3} mm -> {s1 * 1e3} mm"
+    assert (d1 <= np.maximum(d0, cfg.target_depth) + 1e-9).all()
     assert float(hand.limit_violation(out.q).max()) <= 0.0
     # without the phase the one Adam step leaves the fingers crossed
     off = refine(GraspEnergy(hand, obj), pose, idx, frozen, RefineCfg(n_steps=1, dense_steps=0, self_steps=0),
                  gauge=gauge)
-    assert float(self_gauge(off.q)[0]) > 0.02
+    assert (self_gauge(off.q) > 0.02).all()
+
+
+def test_a_deep_crossing_needs_the_finger_release(crossed, monkeypatch):
+    """Without a finger to open, the descent alone (150 steps) leaves grasp 8 crossed (> 2 cm)."""
+    import graspsmith.rigid.optimize.refine as refine_module
+
+    hand, obj, pose, idx = crossed
+    monkeypatch.setattr(refine_module, "FINGER_OPENING", ())
+    self_gauge = SelfContactGauge(hand)
+    frozen = HandPose.frozen_dims(torch.zeros(hand.n_dof, dtype=torch.bool))
+    p8 = pose.index(torch.tensor([False, True]))
+    out = refine(GraspEnergy(hand, obj), p8, idx[1:], frozen, RefineCfg(n_steps=1, dense_steps=0, self_steps=150),
+                 gauge=PenetrationGauge(hand, obj, n_object_samples=8000), self_gauge=self_gauge)
+    assert float(self_gauge(out.q)[0]) > 0.02
 
 
 def test_the_sphere_ablation_keeps_the_reference_refinement(crossed):

@@ -37,7 +37,9 @@ finds a hand-hand contact deeper than ``cfg.self_target``
 Adam steps on the dense objective plus a dense self-contact energy weighted
 ``cfg.self_weight`` times the refinement's self-penetration weight; the joints step at the
 larger ``cfg.self_learning_rate``, the root at ``cfg.self_root_scale`` times it, and the
-lowest objective seen along the way is taken. The sampler's term,
+lowest objective seen along the way is taken. A grasp still crossed after that has one
+finger opened back towards the open pose (:func:`release_finger`, the finger and opening of
+lowest objective) and descends again. The sampler's term,
 48 samples per link at the refinement's step size, left neighbouring fingers crossed through
 each other (LEAP on the banana: up to 29 mm); this phase is what removes most of it. Its
 state is kept only where MuJoCo's deepest self-contact fell and D did not rise above
@@ -68,6 +70,8 @@ Objective = Callable[[HandPose, torch.Tensor], torch.Tensor]
 RELEASE_OPENING = (0.0, 0.25, 0.5, 0.75, 1.0)
 #: Distances [m] the release backs a stuck grasp's root off along the palm's approach axis.
 RELEASE_RETREAT = (0.0, 0.004, 0.008, 0.016)
+#: Fractions of the way to the open pose by which the self-contact phase opens one finger.
+FINGER_OPENING = (0.25, 0.5, 1.0)
 
 
 def refinement_energy(energy: GraspEnergy, cfg: RefineCfg) -> GraspEnergy:
@@ -183,9 +187,26 @@ def _self_contact_phase(energy: GraspEnergy, e_ref: GraspEnergy, x: torch.Tensor
     def stepped(p: HandPose, idx: torch.Tensor) -> torch.Tensor:
         return objective(HandPose.from_flat(before + s * (p.flat() - before)), idx)
 
-    y = _descend(stepped, before, contact_idx[rows], frozen_dims, cfg.self_steps, cfg.self_learning_rate,
+    idx = contact_idx[rows]
+    y = _descend(stepped, before, idx, frozen_dims, cfg.self_steps, cfg.self_learning_rate,
                  None, energy.hand.clamp, keep_best=True)
     after = before + s * (y - before)
+    # a crossing the descent cannot undo: one finger opened back along its way in, then descend again
+    crossed = torch.as_tensor(self_gauge(HandPose.from_flat(after).q) > cfg.self_target, device=x.device)
+    if bool(crossed.any()):
+        c = torch.nonzero(crossed, as_tuple=True)[0]
+        released, moved = release_finger(objective, after[c], idx[c], frozen_dims, energy.hand)
+        c = c[moved]
+        if c.numel():
+            start = released[moved]
+
+            def from_released(p: HandPose, i: torch.Tensor) -> torch.Tensor:
+                return objective(HandPose.from_flat(start + s * (p.flat() - start)), i)
+
+            y = _descend(from_released, start, idx[c], frozen_dims, cfg.self_steps, cfg.self_learning_rate,
+                         None, energy.hand.clamp, keep_best=True)
+            after = after.clone()
+            after[c] = start + s * (y - start)
     pb, pa = HandPose.from_flat(before), HandPose.from_flat(after)
     r = rows.cpu().numpy()
     fell = self_gauge(pa.q) < depth0[r]
@@ -241,6 +262,45 @@ def _refine_object_contact(energy: GraspEnergy, e_ref: GraspEnergy, pose: HandPo
     return x
 
 
+def release_finger(objective: Objective, x0: torch.Tensor, contact_idx: torch.Tensor, frozen_dims: torch.Tensor,
+                   hand: HandModel) -> tuple[torch.Tensor, torch.Tensor]:
+    """Open one finger at a time back towards the open pose, to the lowest objective.
+
+    Two fingers crossed through each other (LEAP on the banana: 29 mm) stay crossed under a
+    descent: the sample depths on either side of the crossing pull opposite ways. Opening one
+    of them by :data:`FINGER_OPENING` of the way to ``hand.open_q`` (its joints in the hand
+    spec's ``fingers``; frozen joints stay) takes it back out along the way it came in.
+
+    Args:
+        objective: the self-contact phase's objective.
+        x0: (B, 9 + D) flat poses; contact_idx: (B, C) their contacts.
+        frozen_dims: (9 + D,) bool entries of the flat pose that do not move.
+        hand: the :class:`~graspsmith.hands.HandModel` (its spec's fingers, ``open_q``, limits).
+    Returns:
+        ``(x, moved)``: (B, 9 + D) the poses of lowest objective (``x0`` where none is
+        lower), and (B,) bool rows that moved.
+    """
+    k = HandPose.ROOT_SIZE
+    names = list(hand.joint_names)
+    with torch.no_grad():
+        best, best_value = x0, objective(HandPose.from_flat(x0), contact_idx)
+        open_q = hand.open_q.to(x0)
+        for _, joints in hand.spec.fingers:
+            j = torch.tensor([names.index(n) for n in joints if n in names], dtype=torch.long, device=x0.device)
+            j = j[~frozen_dims[k:][j]] if j.numel() else j
+            if j.numel() == 0:
+                continue
+            for t in FINGER_OPENING:
+                x = x0.clone()
+                x[:, k + j] = x0[:, k + j] + t * (open_q[j] - x0[:, k + j])
+                x[:, k:] = hand.clamp(x[:, k:])
+                value = objective(HandPose.from_flat(x), contact_idx)
+                lower = torch.isfinite(value) & (value < best_value)
+                best = torch.where(lower.unsqueeze(-1), x, best)
+                best_value = torch.where(lower, value, best_value)
+    return best, (best != x0).any(-1)
+
+
 def release(objective: Objective, x0: torch.Tensor, contact_idx: torch.Tensor, frozen_dims: torch.Tensor,
             hand: HandModel) -> tuple[torch.Tensor, torch.Tensor]:
     """Move stuck grasps along the hand's way out to the lowest objective (module docstring).
@@ -276,4 +336,5 @@ def release(objective: Objective, x0: torch.Tensor, contact_idx: torch.Tensor, f
     return best, (best != x0).any(-1)
 
 
-__all__ = ["RELEASE_OPENING", "RELEASE_RETREAT", "refine", "refinement_energy", "release"]
+__all__ = ["FINGER_OPENING", "RELEASE_OPENING", "RELEASE_RETREAT", "refine", "refinement_energy", "release",
+           "release_finger"]
