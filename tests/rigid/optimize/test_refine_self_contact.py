@@ -142,7 +142,7 @@ def test_keep_best_ends_at_the_lowest_iterate():
 
     def objective(p: HandPose, idx: torch.Tensor) -> torch.Tensor:
         v = (p.translation ** 2).sum(-1) + (p.q ** 2).sum(-1)
-        seen.append(float(v[0]))
+        seen.append(float(v[0].detach()))
         return v
 
     x0 = torch.tensor([[1.0, -0.5, 0.25, 1, 0, 0, 0, 1, 0, 0.3]], dtype=torch.float64)
