@@ -318,10 +318,19 @@ class HandModel:
         fk = self.tree.forward(translation, rotation, joints)
         cand, nrm = self.contact_candidates(fk)
         xaxis = fk.link_rot.index_select(1, self._cand_link)[..., :, 0]
-        g_origin = fk.to_world(self._geom_link, self._geom_pos)
-        g_axes = fk.link_rot.index_select(1, self._geom_link) @ self._geom_axes_local
+        g_origin, g_axes = self.geom_frames(fk)
         return HandPoints(cand, nrm, xaxis, self.collision_spheres(fk)[0], self.surface_points(fk),
                           g_origin, g_axes)
+
+    def geom_frames(self, fk: HandFK) -> tuple[torch.Tensor, torch.Tensor]:
+        """The collision geoms' frames in the world.
+
+        Returns:
+            origins (B, G, 3) [m] and axes (B, G, 3, 3) (columns), object/world frame, in the
+            order of ``collision_geoms``.
+        """
+        return (fk.to_world(self._geom_link, self._geom_pos),
+                fk.link_rot.index_select(1, self._geom_link) @ self._geom_axes_local)
 
     def contact_candidates(self, fk: HandFK) -> tuple[torch.Tensor, torch.Tensor]:
         """Contact candidates in the world.

@@ -83,9 +83,9 @@ class SelfContactGauge:
         """
         hand = self.hand
         fk = hand.forward_kinematics(translation, rotation, q)
-        hp = hand.hand_points(translation, rotation, q)
+        origin, axes = hand.geom_frames(fk)
         points = fk.to_world(self._link, self._local)  # (N, Q, 3)
-        return points_in_geoms_energy(points, self._mask, hp.geom_origin, hp.geom_axes, hand)
+        return points_in_geoms_energy(points, self._mask, origin, axes, hand)
 
 
 __all__ = ["SAMPLES_PER_LINK", "SelfContactGauge"]
