@@ -1,8 +1,9 @@
-"""The progress bar of ``rigid generate``: sampler steps, then refinement steps, per batch."""
+"""The progress bar of ``rigid generate``: sampler steps, then the refinement's phases, per batch."""
 
 from __future__ import annotations
 
 import sys
+from collections.abc import Sequence
 from typing import Any
 
 #: Steps shown before the bar starts estimating the time left (the first steps include
@@ -15,18 +16,26 @@ class SynthesisBar:
     """A tqdm bar over every step of every batch, labelled by phase.
 
     It appears with the first step (not while the hand and object load), says ``MALA*``
-    (or ``MALA``) during sampling and ``refine`` during the refinement steps, and shows a
-    time estimate only after :data:`WARMUP_STEPS` steps.
+    (or ``MALA``) during sampling and then each refinement phase's label (``refine``,
+    ``dense``, ``self-contact``), and shows a time estimate only after :data:`WARMUP_STEPS`
+    steps. A refinement phase that a batch does not need is passed over at once.
 
     Args:
-        n_batches: batches of the run; n_sampler, n_refine: steps per batch of each phase.
+        n_batches: batches of the run; n_sampler: sampler steps per batch.
+        refine_phases: ``(label, steps)`` per refinement phase and batch
+            (:meth:`graspsmith.rigid.optimize.refine_cfg.RefineCfg.progress_phases`).
         disable: no bar at all; sampler: the sampler's label.
     """
 
-    def __init__(self, n_batches: int, n_sampler: int, n_refine: int, disable: bool = False,
-                 sampler: str = "MALA*") -> None:
-        self.total = n_batches * (n_sampler + n_refine)
+    def __init__(self, n_batches: int, n_sampler: int, refine_phases: Sequence[tuple[str, int]] = (),
+                 disable: bool = False, sampler: str = "MALA*") -> None:
+        self.total = n_batches * (n_sampler + sum(n for _, n in refine_phases))
         self.n_sampler, self.sampler, self.disable = n_sampler, sampler, disable
+        self._ends: list[tuple[int, str]] = []
+        end = n_sampler
+        for label, n in refine_phases:
+            end += n
+            self._ends.append((end, label))
         self._bar: Any = None
         self._phase = ""
         self._resets: dict[int, int] = {}
@@ -35,7 +44,7 @@ class SynthesisBar:
         """The progress callback of :func:`graspsmith.rigid.synthesize.synthesize`."""
         if self.disable:
             return
-        phase = self.sampler if st.step <= self.n_sampler else "refine"
+        phase = self._label(st.step)
         if self._bar is None:
             from tqdm import tqdm
 
@@ -53,6 +62,11 @@ class SynthesisBar:
         if st.step % 10 == 0 or st.step == self.n_sampler:
             bar.set_postfix(batch=k, E=f"{st.energy_mean:.3g}", Emin=f"{st.energy_min:.3g}",
                             acc=f"{st.acceptance:.2f}", resets=sum(self._resets.values()), refresh=False)
+
+    def _label(self, step: int) -> str:
+        if step <= self.n_sampler:
+            return self.sampler
+        return next((label for end, label in self._ends if step <= end), "refine")
 
     def close(self) -> None:
         if self._bar is not None:

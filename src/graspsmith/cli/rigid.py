@@ -113,7 +113,7 @@ def _generate(args: argparse.Namespace) -> int:
         refine=refine_cfg(args),
         stages=stages,
     )
-    bar = SynthesisBar(cfg.n_batches, cfg.mala.n_steps, cfg.refine.n_steps, disable=args.no_progress,
+    bar = SynthesisBar(cfg.n_batches, cfg.mala.n_steps, cfg.refine.progress_phases(), disable=args.no_progress,
                        sampler="MALA" if args.optimizer == "mala" else "MALA*")
     try:
         result = synthesize(cfg, out=args.out, progress=bar.update, workers=workers,

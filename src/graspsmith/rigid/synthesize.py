@@ -447,7 +447,7 @@ def _worker_run(job: _BatchJob) -> GraspSet:
         since["steps"] += 1
         since["resets"] += st.resets
         c = _WORKER["syn"].cfg
-        if st.step % PROGRESS_EVERY == 0 or st.step == c.mala.n_steps + c.refine.n_steps:
+        if st.step % PROGRESS_EVERY == 0 or st.step == c.mala.n_steps + c.refine.progress_steps:
             queue.put((k, dataclasses.replace(st, resets=since["resets"]), since["steps"]))
             since["steps"] = since["resets"] = 0
 

@@ -159,3 +159,26 @@ def test_keep_best_ends_at_the_lowest_iterate():
 def test_bad_self_phase_settings_are_refused(bad):
     with pytest.raises(ConfigError, match="self_"):
         RefineCfg(**bad)
+
+
+def test_progress_counts_every_phase_once_in_order(crossed):
+    """The callback sees 1 .. cfg.progress_steps once each: the first phase, the dense phase
+    (passed over: no grasp needs it with a target this loose), the self-contact phase."""
+    hand, obj, pose, idx = crossed
+    frozen = HandPose.frozen_dims(torch.zeros(hand.n_dof, dtype=torch.bool))
+    cfg = RefineCfg(n_steps=3, dense_steps=2, target_depth=1.0, self_steps=4)
+    assert cfg.progress_phases() == (("refine", 3), ("dense", 4), ("self-contact", 8))
+    seen: list[int] = []
+    refine(GraspEnergy(hand, obj), pose, idx, frozen, cfg, progress=seen.append,
+           self_gauge=SelfContactGauge(hand))
+    assert seen == list(range(1, cfg.progress_steps + 1))
+    assert RefineCfg.off().progress_steps == 0
+
+
+def test_the_bar_labels_each_refinement_phase():
+    from graspsmith.cli.progress import SynthesisBar
+
+    bar = SynthesisBar(2, 10, RefineCfg(n_steps=3, dense_steps=2, self_steps=4).progress_phases(), disable=True)
+    assert bar.total == 2 * (10 + 3 + 4 + 8)
+    labels = [bar._label(s) for s in (1, 10, 11, 13, 14, 17, 18, 25)]
+    assert labels == ["MALA*", "MALA*", "refine", "refine", "dense", "dense", "self-contact", "self-contact"]

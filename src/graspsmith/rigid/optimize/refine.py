@@ -122,6 +122,26 @@ def _descend(objective: Objective, x0: torch.Tensor, contact_idx: torch.Tensor, 
     return torch.where(better.unsqueeze(-1), x.detach(), x0)
 
 
+class _Ticks:
+    """The refinement's progress count across its phases (:meth:`RefineCfg.progress_phases`):
+    every step is reported once, in order; a phase that does not run is passed over at once."""
+
+    def __init__(self, progress: Callable[[int], None] | None) -> None:
+        self.progress, self.n = progress, 0
+
+    def upto(self, n: int) -> None:
+        if self.progress is None:
+            self.n = max(self.n, n)
+            return
+        while self.n < n:
+            self.n += 1
+            self.progress(self.n)
+
+    def phase(self, start: int) -> Callable[[int], None]:
+        """A descent's callback: its step ``i`` is the refinement's step ``start + i``."""
+        return lambda i: self.upto(start + i)
+
+
 def refine(energy: GraspEnergy, pose: HandPose, contact_idx: torch.Tensor, frozen_dims: torch.Tensor,
            cfg: RefineCfg, progress: Callable[[int], None] | None = None,
            gauge: PenetrationGauge | None = None, self_gauge: SelfContactGauge | None = None) -> HandPose:
@@ -133,7 +153,8 @@ def refine(energy: GraspEnergy, pose: HandPose, contact_idx: torch.Tensor, froze
         contact_idx: (B, C) their contact indices (kept).
         frozen_dims: (9 + D,) bool entries of the flat pose that do not move.
         cfg: steps, learning rate, weight scales, the dense and self-contact phases.
-        progress: called with the step number after every step of the first phase.
+        progress: called with the refinement's step number, 1 to ``cfg.progress_steps``, once
+            per step of every phase (:meth:`RefineCfg.progress_phases`).
         gauge: the D gauge of the dense phase; built from ``energy``'s hand and object when
             None and needed.
         self_gauge: the self-contact gauge of the last phase; built from ``energy``'s hand
@@ -144,14 +165,17 @@ def refine(energy: GraspEnergy, pose: HandPose, contact_idx: torch.Tensor, froze
     if cfg.n_steps == 0:
         return pose
     e_ref = refinement_energy(energy, cfg)
-    x = _refine_object_contact(energy, e_ref, pose, contact_idx, frozen_dims, cfg, progress, gauge)
-    if cfg.self_steps == 0 or energy.cfg.self_penetration != "geoms":
-        return HandPose.from_flat(x)
-    if gauge is None:
-        gauge = PenetrationGauge(energy.hand, energy.obj)
-    if self_gauge is None:
-        self_gauge = SelfContactGauge(energy.hand)
-    return HandPose.from_flat(_self_contact_phase(energy, e_ref, x, contact_idx, frozen_dims, cfg, gauge, self_gauge))
+    ticks = _Ticks(progress)
+    x = _refine_object_contact(energy, e_ref, pose, contact_idx, frozen_dims, cfg, ticks, gauge)
+    ticks.upto(cfg.n_steps + 2 * cfg.dense_steps)
+    if cfg.self_steps and energy.cfg.self_penetration == "geoms":
+        if gauge is None:
+            gauge = PenetrationGauge(energy.hand, energy.obj)
+        if self_gauge is None:
+            self_gauge = SelfContactGauge(energy.hand)
+        x = _self_contact_phase(energy, e_ref, x, contact_idx, frozen_dims, cfg, gauge, self_gauge, ticks)
+    ticks.upto(cfg.progress_steps)
+    return HandPose.from_flat(x)
 
 
 def _dense_objective(energy: GraspEnergy, e_ref: GraspEnergy, cfg: RefineCfg, gauge: PenetrationGauge) -> Objective:
@@ -166,8 +190,10 @@ def _dense_objective(energy: GraspEnergy, e_ref: GraspEnergy, cfg: RefineCfg, ga
 
 def _self_contact_phase(energy: GraspEnergy, e_ref: GraspEnergy, x: torch.Tensor, contact_idx: torch.Tensor,
                         frozen_dims: torch.Tensor, cfg: RefineCfg, gauge: PenetrationGauge,
-                        self_gauge: SelfContactGauge) -> torch.Tensor:
+                        self_gauge: SelfContactGauge, ticks: _Ticks | None = None) -> torch.Tensor:
     """The self-contact phase on the flat poses ``x`` (B, 9 + D) (module docstring)."""
+    base = cfg.n_steps + 2 * cfg.dense_steps
+    ticks = ticks or _Ticks(None)
     depth0 = self_gauge(HandPose.from_flat(x).q)
     rows = torch.as_tensor(np.nonzero(depth0 > cfg.self_target)[0], dtype=torch.long, device=x.device)
     if rows.numel() == 0:
@@ -189,7 +215,7 @@ def _self_contact_phase(energy: GraspEnergy, e_ref: GraspEnergy, x: torch.Tensor
 
     idx = contact_idx[rows]
     y = _descend(stepped, before, idx, frozen_dims, cfg.self_steps, cfg.self_learning_rate,
-                 None, energy.hand.clamp, keep_best=True)
+                 ticks.phase(base), energy.hand.clamp, keep_best=True)
     after = before + s * (y - before)
     # a crossing the descent cannot undo: one finger opened back along its way in, then descend again
     crossed = torch.as_tensor(self_gauge(HandPose.from_flat(after).q) > cfg.self_target, device=x.device)
@@ -204,7 +230,7 @@ def _self_contact_phase(energy: GraspEnergy, e_ref: GraspEnergy, x: torch.Tensor
                 return objective(HandPose.from_flat(start + s * (p.flat() - start)), i)
 
             y = _descend(from_released, start, idx[c], frozen_dims, cfg.self_steps, cfg.self_learning_rate,
-                         None, energy.hand.clamp, keep_best=True)
+                         ticks.phase(base + cfg.self_steps), energy.hand.clamp, keep_best=True)
             after = after.clone()
             after[c] = start + s * (y - start)
     pb, pa = HandPose.from_flat(before), HandPose.from_flat(after)
@@ -219,7 +245,7 @@ def _self_contact_phase(energy: GraspEnergy, e_ref: GraspEnergy, x: torch.Tensor
 
 
 def _refine_object_contact(energy: GraspEnergy, e_ref: GraspEnergy, pose: HandPose, contact_idx: torch.Tensor,
-                           frozen_dims: torch.Tensor, cfg: RefineCfg, progress: Callable[[int], None] | None,
+                           frozen_dims: torch.Tensor, cfg: RefineCfg, ticks: _Ticks,
                            gauge: PenetrationGauge | None) -> torch.Tensor:
     """The first phase, the dense phase and the release (module docstring): (B, 9 + D) flat poses."""
 
@@ -227,7 +253,7 @@ def _refine_object_contact(energy: GraspEnergy, e_ref: GraspEnergy, pose: HandPo
         return e_ref(p, idx).total
 
     x = _descend(sparse, pose.flat().detach(), contact_idx, frozen_dims, cfg.n_steps, cfg.learning_rate,
-                 progress, energy.hand.clamp)
+                 ticks.phase(0), energy.hand.clamp)
     if cfg.dense_steps == 0:
         return x
     if gauge is None:
@@ -241,8 +267,8 @@ def _refine_object_contact(energy: GraspEnergy, e_ref: GraspEnergy, pose: HandPo
 
     rows = torch.nonzero(deep, as_tuple=True)[0]
     x = x.clone()
-    x[rows] = _descend(dense, x[rows], contact_idx[rows], frozen_dims, cfg.dense_steps, cfg.learning_rate, None,
-                        energy.hand.clamp)
+    x[rows] = _descend(dense, x[rows], contact_idx[rows], frozen_dims, cfg.dense_steps, cfg.learning_rate,
+                        ticks.phase(cfg.n_steps), energy.hand.clamp)
     p = HandPose.from_flat(x[rows])
     depth = torch.as_tensor(g(p.translation, p.rotation, p.q), device=x.device)
     is_stuck = depth > cfg.target_depth
@@ -254,7 +280,7 @@ def _refine_object_contact(energy: GraspEnergy, e_ref: GraspEnergy, pose: HandPo
     if rows.numel():
         before = x[rows].clone()
         after = _descend(dense, released[moved], contact_idx[rows], frozen_dims, cfg.dense_steps,
-                         cfg.learning_rate, None, energy.hand.clamp)
+                         cfg.learning_rate, ticks.phase(cfg.n_steps + cfg.dense_steps), energy.hand.clamp)
         pa = HandPose.from_flat(after)
         # the objective is the surface-sample energy, D the gauge's: keep a release only where D fell
         deeper = torch.as_tensor(g(pa.translation, pa.rotation, pa.q), device=x.device) >= stuck_depth[moved]

@@ -63,6 +63,22 @@ class RefineCfg:
             if not (v >= 0) or math.isinf(v):
                 raise ConfigError(f"refine {name} must be a finite number >= 0, got {v}")
 
+    def progress_phases(self) -> tuple[tuple[str, int], ...]:
+        """The refinement's phases as a progress callback counts them: ``(label, steps)``.
+
+        The dense and self-contact phases count twice their steps (a descent, and a second
+        descent for the grasps a release moved). A phase that does not run (off, no grasp
+        needs it, or the ``spheres`` term) is passed over at once. Empty with no refinement.
+        """
+        if self.n_steps == 0:
+            return ()
+        return (("refine", self.n_steps), ("dense", 2 * self.dense_steps), ("self-contact", 2 * self.self_steps))
+
+    @property
+    def progress_steps(self) -> int:
+        """Steps a progress callback of the refinement is called for (:meth:`progress_phases`)."""
+        return sum(n for _, n in self.progress_phases())
+
     @staticmethod
     def off() -> RefineCfg:
         return RefineCfg(n_steps=0)
