@@ -5,9 +5,11 @@
         --data-command "graspsmith cloth simulate ..." --train-command "graspsmith cloth train ..." \\
         [--heldout REPORT_DIR ...] [--notes "..."]
 
-``--heldout`` takes ``cloth evaluate`` report directories of this model; their
-``metrics.json`` numbers (trials, grasp success, coverage mean / median, the reading without
-simulator failures) and ``run.json`` method settings go into the card.
+``--heldout`` takes ``cloth evaluate`` report directories of this model, each optionally as
+``NAME=DIR`` (say which states: ``heldout_37_41=rep_a indep_towels=rep_b``; without a name
+the key is made from the method settings); their ``metrics.json`` numbers (trials, grasp
+success, coverage mean / median, the reading without simulator failures) and ``run.json``
+method settings go into the card. Two reports under one key are refused.
 """
 
 from __future__ import annotations
@@ -23,12 +25,17 @@ def _heldout(reports: list[str]) -> dict | None:
     if not reports:
         return None
     out = {}
-    for r in reports:
+    for entry in reports:
+        name, sep, r = entry.partition("=")
+        if not sep:
+            name, r = "", entry
         m = json.loads((Path(r) / "metrics.json").read_text())
         run = json.loads((Path(r) / "run.json").read_text())["config"]
         mc = run["method_config"]
-        key = "gnn" + ("_screen" if mc.get("screen") else "") + (
+        key = name or "gnn" + ("_screen" if mc.get("screen") else "") + (
             "_adjacent" if mc.get("pair") == "adjacent" else "")
+        if key in out:
+            raise SystemExit(f"--heldout: two reports under the key {key!r}; name them NAME=DIR")
         out[key] = {k: m.get(k) for k in ("n_trials", "grasp_success_rate",
                                           "both_grasps_success_rate", "coverage_mean",
                                           "coverage_median", "n_sim_failed",
