@@ -48,6 +48,7 @@ def main() -> int:
     from graspsmith.cloth.estimate.gnn import load_model
     from graspsmith.cloth.estimate.shipped import (
         MODELS_DIR,
+        card_path,
         check_card,
         read_card,
         shipped_name,
@@ -67,6 +68,7 @@ def main() -> int:
     est = load_model(src)
     MODELS_DIR.mkdir(parents=True, exist_ok=True)
     dst = MODELS_DIR / f"{shipped_name(est.cloth_type, est.input_mode)}.pt"
+    card_path(dst).unlink(missing_ok=True)  # a model it replaces: its card goes with it
     shutil.copyfile(src, dst)
     if sha256_file(dst) != sha256_file(src):  # the card is written from the copy
         raise SystemExit(f"{dst}: the copy differs from the verified {src}")
