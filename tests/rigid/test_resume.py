@@ -18,6 +18,9 @@ CFG = SynthesisCfg(
     checkpoint_every=10, mala=replace(MalaCfg(), n_steps=30, reset_period=7, no_reset_window=5),
     refine=RefineCfg(n_steps=5),
 )
+#: Progress calls per batch: the MALA* steps, then every refinement phase's steps
+#: (``RefineCfg.progress_phases``: a phase that does not run is passed over, still counted).
+STEPS = CFG.mala.n_steps + CFG.refine.progress_steps
 
 
 class Killed(Exception):
@@ -40,8 +43,8 @@ def test_killed_run_resumes_to_the_same_grasps(tmp_path):
     steps_seen = []
     res = synthesize(CFG, out=out, progress=lambda k, st: steps_seen.append((k, st.step)))
     assert res.batches_reused == 1 and res.batches_computed == 1
-    # continued, not restarted; then the 5 refinement steps
-    assert steps_seen[0] == (1, 21) and steps_seen[-1] == (1, 35)
+    # continued, not restarted; then the refinement's steps
+    assert steps_seen[0] == (1, 21) and steps_seen[-1] == (1, STEPS)
     got = read_grasp_set(out / "grasps.h5")
     assert got.n_grasps == 6
     np.testing.assert_array_equal(got.grasp_ids, np.arange(6))
@@ -61,12 +64,12 @@ def test_parallel_progress_counts_every_step_once_also_after_resume(tmp_path):
     calls = []
     res = synthesize(CFG, out=out, progress=lambda k, st: calls.append((k, st.step)), workers=2)
     assert res.batches_computed == 1  # only batch 1 was left; it ran in-process
-    assert [s for _, s in calls] == list(range(21, 36))  # 30 MALA* steps + 5 refinement steps
+    assert [s for _, s in calls] == list(range(21, STEPS + 1))  # the rest of batch 1, each step once
 
     out2 = tmp_path / "fresh"
     calls2 = []
     synthesize(CFG, out=out2, progress=lambda k, st: calls2.append(k), workers=2)
-    assert sorted(calls2) == [0] * 35 + [1] * 35
+    assert sorted(calls2) == [0] * STEPS + [1] * STEPS
 
 
 def _flip(path, offset):
