@@ -142,6 +142,16 @@ class _Ticks:
         return lambda i: self.upto(start + i)
 
 
+def _phase_start(cfg: RefineCfg, label: str) -> int:
+    """The progress count before phase ``label`` of :meth:`RefineCfg.progress_phases`."""
+    start = 0
+    for name, n in cfg.progress_phases():
+        if name == label:
+            return start
+        start += n
+    raise KeyError(label)
+
+
 def refine(energy: GraspEnergy, pose: HandPose, contact_idx: torch.Tensor, frozen_dims: torch.Tensor,
            cfg: RefineCfg, progress: Callable[[int], None] | None = None,
            gauge: PenetrationGauge | None = None, self_gauge: SelfContactGauge | None = None) -> HandPose:
@@ -167,7 +177,7 @@ def refine(energy: GraspEnergy, pose: HandPose, contact_idx: torch.Tensor, froze
     e_ref = refinement_energy(energy, cfg)
     ticks = _Ticks(progress)
     x = _refine_object_contact(energy, e_ref, pose, contact_idx, frozen_dims, cfg, ticks, gauge)
-    ticks.upto(cfg.n_steps + 2 * cfg.dense_steps)
+    ticks.upto(_phase_start(cfg, "self-contact"))
     if cfg.self_steps and energy.cfg.self_penetration == "geoms":
         if gauge is None:
             gauge = PenetrationGauge(energy.hand, energy.obj)
@@ -192,7 +202,7 @@ def _self_contact_phase(energy: GraspEnergy, e_ref: GraspEnergy, x: torch.Tensor
                         frozen_dims: torch.Tensor, cfg: RefineCfg, gauge: PenetrationGauge,
                         self_gauge: SelfContactGauge, ticks: _Ticks | None = None) -> torch.Tensor:
     """The self-contact phase on the flat poses ``x`` (B, 9 + D) (module docstring)."""
-    base = cfg.n_steps + 2 * cfg.dense_steps
+    base = _phase_start(cfg, "self-contact")
     ticks = ticks or _Ticks(None)
     depth0 = self_gauge(HandPose.from_flat(x).q)
     rows = torch.as_tensor(np.nonzero(depth0 > cfg.self_target)[0], dtype=torch.long, device=x.device)
@@ -268,7 +278,7 @@ def _refine_object_contact(energy: GraspEnergy, e_ref: GraspEnergy, pose: HandPo
     rows = torch.nonzero(deep, as_tuple=True)[0]
     x = x.clone()
     x[rows] = _descend(dense, x[rows], contact_idx[rows], frozen_dims, cfg.dense_steps, cfg.learning_rate,
-                        ticks.phase(cfg.n_steps), energy.hand.clamp)
+                        ticks.phase(_phase_start(cfg, "dense")), energy.hand.clamp)
     p = HandPose.from_flat(x[rows])
     depth = torch.as_tensor(g(p.translation, p.rotation, p.q), device=x.device)
     is_stuck = depth > cfg.target_depth
@@ -280,7 +290,7 @@ def _refine_object_contact(energy: GraspEnergy, e_ref: GraspEnergy, pose: HandPo
     if rows.numel():
         before = x[rows].clone()
         after = _descend(dense, released[moved], contact_idx[rows], frozen_dims, cfg.dense_steps,
-                         cfg.learning_rate, ticks.phase(cfg.n_steps + cfg.dense_steps), energy.hand.clamp)
+                         cfg.learning_rate, ticks.phase(_phase_start(cfg, "dense") + cfg.dense_steps), energy.hand.clamp)
         pa = HandPose.from_flat(after)
         # the objective is the surface-sample energy, D the gauge's: keep a release only where D fell
         deeper = torch.as_tensor(g(pa.translation, pa.rotation, pa.q), device=x.device) >= stuck_depth[moved]
