@@ -512,3 +512,43 @@ def test_mesh_screen_refuses_a_grasp_that_also_holds_another_layer():
     assert held.success and far in held.captured
     assert np.linalg.norm(rv[far] - rv[c]) > SECOND_LAYER_DISTANCE
     assert not _screen(est, folded, None, grip, 0.0)(pose, c)
+
+
+def test_class_weight_power_scales_the_inverse_frequency():
+    import torch
+
+    from graspsmith.cloth.estimate.train import class_weights
+    from graspsmith.errors import ConfigError
+
+    class G:  # a graph's labels are all class_weights reads
+        def __init__(self, y):
+            self.y_group = torch.tensor(y)
+
+    graphs = [G([0] * 90 + [1] * 9 + [2] * 1)]  # frequencies 0.9, 0.09, 0.01; class 3 absent
+    inv = np.array([100 / 90, 100 / 9, 100 / 1]) / 4
+    for power in (1.0, 0.5, 0.0):
+        w = class_weights(graphs, 4, max_weight=50.0, power=power).numpy()
+        want = inv ** power / (inv ** power).mean()
+        np.testing.assert_allclose(w[:3], want, rtol=1e-6)
+        assert w[3] == 0.0  # absent
+    np.testing.assert_allclose(class_weights(graphs, 4, 50.0, 0.0).numpy()[:3], 1.0)
+    assert class_weights(graphs, 4, 1.5).numpy().max() == pytest.approx(1.5)  # the cap
+    for bad in (-0.5, 2.5, float("nan")):
+        with pytest.raises(ConfigError, match="class_weight_power"):
+            TrainCfg(class_weight_power=bad)
+
+
+def test_class_weight_power_is_a_run_setting_but_its_default_keeps_old_runs(tiny_model, tmp_path, capsys):
+    _, samples_dir, _, _, _ = tiny_model
+    out = tmp_path / "cw_model"
+    base = ["cloth", "train", "--data", str(samples_dir), "--out", str(out), "--hidden", "16",
+            "--layers", "2", "--val-fraction", "0.5", "--no-progress", "--epochs", "1"]
+    assert cli_main(base) == 0
+    run = json.loads((out / "run.json").read_text())
+    assert "class_weight_power" not in json.dumps(run)  # the default: a run made before it resumes
+    rc = cli_main(base + ["--class-weight-power", "0.5"])  # another weighting: another run
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1
+    out2 = tmp_path / "cw_model_half"
+    assert cli_main([*base[:5], str(out2), *base[6:], "--class-weight-power", "0.5"]) == 0
+    assert load_model(out2 / "model.pt").meta["train_cfg"]["class_weight_power"] == 0.5

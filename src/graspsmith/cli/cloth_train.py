@@ -31,6 +31,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--val-fraction", type=float, default=0.1,
                    help="held out of --data for validation when no --val is given (published "
                         "models: 0.1)")
+    p.add_argument("--class-weight-power", type=float, default=1.0,
+                   help="group class weights (1 / frequency)^POWER: 1 (published models) "
+                        "inverse frequency, 0.5 its square root, 0 unweighted")
     p.add_argument("--no-augment", action="store_true",
                    help="no random yaw / mirror of the training graphs")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
@@ -48,7 +51,8 @@ def _run(args: argparse.Namespace) -> int:
     torch.set_num_threads(max(1, args.threads))
     cfg = TrainCfg(input_mode=args.input_mode, epochs=args.epochs, lr=args.lr,
                    batch_graphs=args.batch, hidden=args.hidden, layers=args.layers, seed=args.seed,
-                   val_fraction=args.val_fraction, augment=not args.no_augment)
+                   val_fraction=args.val_fraction, augment=not args.no_augment,
+                   class_weight_power=args.class_weight_power)
     progress = None
     if not args.no_progress:
         from tqdm import tqdm

@@ -62,6 +62,12 @@ class TrainCfg:
         k_graph, max_nodes: point-cloud graph settings.
         w_score, w_direction: loss weights [-].
         max_class_weight: cap of the group class weights [-].
+        class_weight_power: exponent ``a`` of the group class weights, ``(1 / frequency)^a``
+            before normalising and capping [-]: 1 (the published models) weighs a class
+            by its inverse frequency, 0.5 by its square root, 0 not at all. With ``a = 1``
+            the rare key-cluster classes outweigh G_none about 100 to 1 on a T-shirt, so a
+            node the network cannot tell apart is called key (``docs/results.md``,
+            key-vertex precision).
         checkpoint_every: epochs between checkpoints [-].
         augment: rotate each training graph about the vertical by a random yaw and mirror it
             with probability 1/2 (positions, normals and closing axes together): a cloth on
@@ -82,6 +88,7 @@ class TrainCfg:
     w_score: float = 5.0
     w_direction: float = 1.0
     max_class_weight: float = 50.0
+    class_weight_power: float = 1.0
     checkpoint_every: int = 5
     augment: bool = True
 
@@ -99,6 +106,8 @@ class TrainCfg:
             raise ConfigError(f"TrainCfg: lr > 0, weight_decay >= 0, 0 <= val_fraction < 1; got {self!r}")
         if not (int(self.seed) == self.seed and self.seed >= 0):
             raise ConfigError(f"TrainCfg.seed must be an int >= 0, got {self.seed!r}")
+        if not (np.isfinite(self.class_weight_power) and 0 <= self.class_weight_power <= 2):
+            raise ConfigError(f"TrainCfg.class_weight_power must be in [0, 2], got {self.class_weight_power!r}")
 
 
 @dataclass(frozen=True)
@@ -252,13 +261,13 @@ def _graphs(items: list, cfg: TrainCfg, skipped: list[dict]) -> tuple[list, set]
     return graphs, types
 
 
-def class_weights(graphs: list, n_groups: int, max_weight: float):
-    """(G,) float32 tensor: inverse class frequency of the training nodes, normalised to mean 1
-    over the classes present, capped at ``max_weight`` (absent classes 0)."""
+def class_weights(graphs: list, n_groups: int, max_weight: float, power: float = 1.0):
+    """(G,) float32 tensor: inverse class frequency of the training nodes to the ``power``,
+    normalised to mean 1 over the classes present, capped at ``max_weight`` (absent classes 0)."""
     import torch
 
     counts = np.bincount(torch.cat([g.y_group for g in graphs]).numpy(), minlength=n_groups).astype(float)
-    w = np.where(counts > 0, counts.sum() / np.maximum(counts, 1) / n_groups, 0.0)
+    w = np.where(counts > 0, (counts.sum() / np.maximum(counts, 1) / n_groups) ** power, 0.0)
     w = np.minimum(w / w[w > 0].mean(), max_weight)
     return torch.tensor(w, dtype=torch.float32)
 
@@ -361,7 +370,9 @@ def train(data: str | Path, out: str | Path, cfg: TrainCfg, val: str | Path | No
     if not tr_items:
         raise StoreError(f"no training samples in {str(data)!r}")
     # more epochs with the same settings resume the run
-    run_cfg = {"train_cfg": {k: v for k, v in asdict(cfg).items() if k != "epochs"}}
+    # (class_weight_power at its default is left out, so runs made before it existed resume)
+    run_cfg = {"train_cfg": {k: v for k, v in asdict(cfg).items() if k != "epochs" and not (
+        k == "class_weight_power" and v == 1.0)}}
     out_path, resumed = prepare_run_dir(out, run_cfg, RUN_KIND, inputs=inputs)
     skipped: list[dict] = []
     tr, t_types = _graphs(tr_items, cfg, skipped)
@@ -376,7 +387,7 @@ def train(data: str | Path, out: str | Path, cfg: TrainCfg, val: str | Path | No
     data_seconds = time.perf_counter() - t_data
 
     n_groups = len(GROUPS[cloth_type])
-    class_w = class_weights(tr, n_groups, cfg.max_class_weight)
+    class_w = class_weights(tr, n_groups, cfg.max_class_weight, cfg.class_weight_power)
     torch.manual_seed(cfg.seed)
     gcfg = GNNCfg(hidden=cfg.hidden, layers=cfg.layers, n_groups=n_groups,
                   n_features=N_FEATURES_BY_MODE[cfg.input_mode])
