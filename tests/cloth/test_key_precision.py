@@ -135,3 +135,28 @@ def test_adjacent_pairing_on_suppressed_calls_gives_valid_grasps():
         assert len(r.poses) == 2 and (r.target_vertices >= 0).all()
         d = np.linalg.norm(r.positions[r.nodes[0], :2] - r.positions[r.nodes[1], :2])
         assert d >= 0.2 - 1e-9
+
+
+def test_the_shipped_tshirt_mesh_model_calls_each_key_cluster_once(tmp_path):
+    """The bundled T-shirt (held out from the shipped models): the mesh model's calls are
+    mostly key vertices, and suppression with a cap at the cluster count keeps exactly one
+    vertex of each of the 6 clusters (docs/results.md, "Full-size T-shirt models"; the
+    1 / frequency-weighted model of the same data kept 2-3)."""
+    pytest.importorskip("torch_geometric")
+    from graspsmith.cloth.estimate.shipped import shipped_model
+    from graspsmith.cloth.sample_format import BUNDLED_DIR
+    from graspsmith.data.integrity import sha256_file, write_checksum_file
+
+    dst = tmp_path / "sample_000011.h5"
+    shutil.copy(BUNDLED_DIR / "tshirt.h5", dst)
+    write_checksum_file(dst, sha256_file(dst))
+    kp = _script("cloth_key_precision")
+    res = kp.measure(tmp_path, shipped_model("tshirt", "mesh"), rules=("t0.5", "topk"))
+    (a,), (c,) = res["t0.5"], res["topk"]
+    assert a["precision"] >= 0.6 and a["recall"] == 1.0
+    assert c["n_calls"] == 6 and c["precision"] == 1.0 and c["recall"] == 1.0
+    km = _script("cloth_key_map")
+    out = tmp_path / "map.png"
+    assert km.main(["--data", str(tmp_path), "--model", str(shipped_model("tshirt", "mesh")),
+                    "--n", "1", "--out", str(out)]) == 0
+    assert out.stat().st_size > 10_000

@@ -115,6 +115,22 @@ def test_a_cloth_type_with_no_shipped_model_gets_the_recipe(tmp_path):
     assert "\n" not in msg and "no shipped pointcloud model for cloth type 'tshirt'" in msg
     assert "(shipped: towel_mesh)" in msg
     assert "--cloth tshirt" in msg and "graspsmith cloth train" in msg and "--epochs 50" in msg
+    assert "--class-weight-power 0.5" in msg  # the T-shirt models' recipe
+
+
+def test_the_recipe_names_the_class_weights_each_shipped_model_was_trained_with():
+    from graspsmith.cloth.estimate.gnn import load_model
+    from graspsmith.cloth.estimate.shipped import RECIPE_CLASS_WEIGHT_POWER, make_command
+
+    seen = 0
+    for pt in sorted(MODELS_DIR.glob("*.pt")):
+        est = load_model(pt)
+        power = est.meta["train_cfg"].get("class_weight_power", 1.0)  # older models: 1
+        assert RECIPE_CLASS_WEIGHT_POWER.get((est.cloth_type, est.input_mode), 1.0) == power, pt.name
+        assert (f"--class-weight-power {power}" in make_command(est.cloth_type, est.input_mode)) == (power != 1.0)
+        assert (f"--class-weight-power {power}" in read_card(pt)["train_command"]) == (power != 1.0), pt.name
+        seen += 1
+    assert seen == 6
 
 
 def test_a_model_that_does_not_match_its_card_is_refused(tmp_path):

@@ -40,12 +40,24 @@ def shipped_name(cloth_type: str, input_mode: str) -> str:
     return f"{cloth_type}_{input_mode}"
 
 
+#: ``cloth train --class-weight-power`` of a shipped model's recipe, where it is not 1
+#: (``(cloth_type, input_mode)``; ``docs/results.md``, "Full-size T-shirt models" and
+#: "Full-size towel models").
+RECIPE_CLASS_WEIGHT_POWER: dict[tuple[str, str], float] = {
+    ("towel", "pointcloud"): 0.5,
+    ("tshirt", "mesh"): 0.5,
+    ("tshirt", "pointcloud"): 0.5,
+}
+
+
 def make_command(cloth_type: str, input_mode: str) -> str:
     """The commands that make a model of this kind (the recipe of the shipped ones)."""
     epochs = 80 if input_mode == "mesh" else 50
+    power = RECIPE_CLASS_WEIGHT_POWER.get((cloth_type, input_mode))
+    cw = f" --class-weight-power {power}" if power is not None else ""
     return (f"graspsmith cloth simulate --cloth {cloth_type} --num 520 --seed 200 --out "
             f"data_{cloth_type} && graspsmith cloth train --data data_{cloth_type} --input "
-            f"{input_mode} --epochs {epochs} --val-fraction 0.1 --out models_{cloth_type}_{input_mode}")
+            f"{input_mode} --epochs {epochs}{cw} --val-fraction 0.1 --out models_{cloth_type}_{input_mode}")
 
 
 def data_fingerprint(data: str | Path, files: list | None = None) -> dict:
@@ -134,6 +146,7 @@ __all__ = [
     "card_path",
     "check_card",
     "data_fingerprint",
+    "RECIPE_CLASS_WEIGHT_POWER",
     "make_command",
     "read_card",
     "shipped_model",
