@@ -45,6 +45,7 @@ def shipped_name(cloth_type: str, input_mode: str) -> str:
 #: "Full-size towel models").
 RECIPE_CLASS_WEIGHT_POWER: dict[tuple[str, str], float] = {
     ("towel", "pointcloud"): 0.5,
+    ("towel_large", "pointcloud"): 0.5,
     ("tshirt", "mesh"): 0.5,
     ("tshirt", "pointcloud"): 0.5,
 }
