@@ -533,7 +533,7 @@ def test_class_weight_power_scales_the_inverse_frequency():
         assert w[3] == 0.0  # absent
     np.testing.assert_allclose(class_weights(graphs, 4, 50.0, 0.0).numpy()[:3], 1.0)
     assert class_weights(graphs, 4, 1.5).numpy().max() == pytest.approx(1.5)  # the cap
-    for bad in (-0.5, 2.5, float("nan")):
+    for bad in (-0.5, 2.5, float("nan"), "0.5", True):
         with pytest.raises(ConfigError, match="class_weight_power"):
             TrainCfg(class_weight_power=bad)
 

@@ -32,8 +32,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="held out of --data for validation when no --val is given (published "
                         "models: 0.1)")
     p.add_argument("--class-weight-power", type=float, default=1.0,
-                   help="group class weights (1 / frequency)^POWER: 1 (published models) "
-                        "inverse frequency, 0.5 its square root, 0 unweighted")
+                   help="group class weights (1 / frequency)^POWER: 1 inverse frequency (the "
+                        "published models, the shipped towel mesh models), 0.5 its square root "
+                        "(the shipped camera and T-shirt models: sharper key calls), 0 unweighted")
     p.add_argument("--no-augment", action="store_true",
                    help="no random yaw / mirror of the training graphs")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")

@@ -64,10 +64,10 @@ class TrainCfg:
         max_class_weight: cap of the group class weights [-].
         class_weight_power: exponent ``a`` of the group class weights, ``(1 / frequency)^a``
             before normalising and capping [-]: 1 (the published models) weighs a class
-            by its inverse frequency, 0.5 by its square root, 0 not at all. With ``a = 1``
-            the rare key-cluster classes outweigh G_none about 100 to 1 on a T-shirt, so a
-            node the network cannot tell apart is called key (``docs/results.md``,
-            key-vertex precision).
+            by its inverse frequency, 0.5 by its square root (the shipped camera and
+            T-shirt models), 0 not at all. With ``a = 1`` the key-cluster classes outweigh
+            G_none about 30 to 1 on T-shirts, and the network calls the whole border band
+            key (``docs/results.md``, "Full-size T-shirt models").
         checkpoint_every: epochs between checkpoints [-].
         augment: rotate each training graph about the vertical by a random yaw and mirror it
             with probability 1/2 (positions, normals and closing axes together): a cloth on
@@ -106,7 +106,8 @@ class TrainCfg:
             raise ConfigError(f"TrainCfg: lr > 0, weight_decay >= 0, 0 <= val_fraction < 1; got {self!r}")
         if not (int(self.seed) == self.seed and self.seed >= 0):
             raise ConfigError(f"TrainCfg.seed must be an int >= 0, got {self.seed!r}")
-        if not (np.isfinite(self.class_weight_power) and 0 <= self.class_weight_power <= 2):
+        p = self.class_weight_power
+        if not (isinstance(p, (int, float)) and not isinstance(p, bool) and np.isfinite(p) and 0 <= p <= 2):
             raise ConfigError(f"TrainCfg.class_weight_power must be in [0, 2], got {self.class_weight_power!r}")
 
 
