@@ -65,6 +65,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--n", type=int, default=20, help="samples (the first N)")
     ap.add_argument("--out", required=True, help="PNG to write")
     a = ap.parse_args(argv)
+    if len(a.label) > len(a.model):
+        ap.error(f"{len(a.label)} --label for {len(a.model)} --model")
     import matplotlib
 
     matplotlib.use("Agg")
@@ -72,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
 
     labels = a.label + [Path(m).parent.name or m for m in a.model[len(a.label):]]
     fig, axes = plt.subplots(1, len(a.model), figsize=(6.5 * len(a.model), 5.2), squeeze=False)
-    for ax, m, lab in zip(axes[0], a.model, labels):
+    for ax, m, lab in zip(axes[0], a.model, labels, strict=True):
         frac, seen, st, calls, prec = call_fractions(m, a.data, a.n)
         r = np.asarray(st.asset.rest_vertices)
         sc = ax.scatter(r[:, 0], r[:, 1], c=frac, s=12, cmap="viridis", vmin=0, vmax=1)
