@@ -67,7 +67,7 @@ def main() -> int:
     src = Path(a.train_dir) / "model.pt"
     est = load_model(src)
     MODELS_DIR.mkdir(parents=True, exist_ok=True)
-    dst = MODELS_DIR / f"{shipped_name(est.cloth_type, est.input_mode)}.pt"
+    dst = MODELS_DIR / f"{shipped_name(est.cloth_type, est.input_mode, est.state_kind)}.pt"
     card_path(dst).unlink(missing_ok=True)  # a model it replaces: its card goes with it
     shutil.copyfile(src, dst)
     if sha256_file(dst) != sha256_file(src):  # the card is written from the copy

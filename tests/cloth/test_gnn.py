@@ -82,7 +82,7 @@ def test_augmentation_is_a_rigid_motion_about_z():
     pc = render_point_cloud(st.vertices, st.asset.faces, CAM)
     s = ClothSample(state=st, point_cloud=pc, seed=0, sample_index=0, engine="", state_kind="crumpled",
                     scores={}, format_version=1)
-    g, _ = sample_to_graph(None, TrainCfg(), s)
+    g, _, _ = sample_to_graph(None, TrainCfg(), s)
     h = augment_graph(g, np.random.default_rng(3))
     torch.testing.assert_close(h.x[:, :3].norm(dim=1), g.x[:, :3].norm(dim=1))
     torch.testing.assert_close(h.x[:, 2], g.x[:, 2])  # heights unchanged

@@ -21,6 +21,7 @@ from graspsmith.cloth.estimate.shipped import (  # noqa: E402
     card_path,
     read_card,
     shipped_model,
+    shipped_name,
 )
 from graspsmith.cloth.sample_format import BUNDLED_DIR, read_sample, write_sample  # noqa: E402
 from graspsmith.cloth.types import CLOTH_TYPES, ClothState  # noqa: E402
@@ -42,14 +43,15 @@ def test_card_matches_the_file(model):
     assert card["sha256"] == sha256_file(model) and card["bytes"] == model.stat().st_size
     assert card["model_file"] == model.name
     est = load_model(model)
-    assert f"{card['cloth_type']}_{card['input_mode']}" == model.stem
-    assert (est.cloth_type, est.input_mode) == (card["cloth_type"], card["input_mode"])
+    kind = card.get("state_kind", "crumpled")  # cards made before hanging models: crumpled
+    assert shipped_name(card["cloth_type"], card["input_mode"], kind) == model.stem
+    assert (est.cloth_type, est.input_mode, est.state_kind) == (card["cloth_type"], card["input_mode"], kind)
     assert card["format_version"] == MODEL_FORMAT_VERSION
     assert card["train_command"].startswith("graspsmith cloth train")
     assert card["data"]["n_samples"] == card["n_train"] + card["n_val"] >= 1
     assert card["n_val"] > 0 or card["best_val_loss"] is None  # no validation: no val loss
     assert card["epochs"] == {"mesh": 80, "pointcloud": 50}[card["input_mode"]]
-    assert shipped_model(card["cloth_type"], card["input_mode"]) == model
+    assert shipped_model(card["cloth_type"], card["input_mode"], state_kind=kind) == model
 
 
 @pytest.mark.parametrize("cloth", ["towel", "tshirt"])
@@ -126,11 +128,13 @@ def test_the_recipe_names_the_class_weights_each_shipped_model_was_trained_with(
     for pt in sorted(MODELS_DIR.glob("*.pt")):
         est = load_model(pt)
         power = est.meta["train_cfg"].get("class_weight_power", 1.0)  # older models: 1
-        assert RECIPE_CLASS_WEIGHT_POWER.get((est.cloth_type, est.input_mode), 1.0) == power, pt.name
-        assert (f"--class-weight-power {power}" in make_command(est.cloth_type, est.input_mode)) == (power != 1.0)
+        key = (est.cloth_type, est.input_mode, est.state_kind)
+        assert RECIPE_CLASS_WEIGHT_POWER.get(key, 1.0) == power, pt.name
+        assert (f"--class-weight-power {power}" in make_command(*key)) == (power != 1.0)
         assert (f"--class-weight-power {power}" in read_card(pt)["train_command"]) == (power != 1.0), pt.name
+        assert ("--state hanging" in make_command(*key)) == (est.state_kind == "hanging")
         seen += 1
-    assert seen == 6
+    assert seen == len(SHIPPED) >= 6
 
 
 def test_a_model_that_does_not_match_its_card_is_refused(tmp_path):

@@ -51,6 +51,16 @@ def data_cloth_type(data: str) -> str | None:
     return next((s.state.asset.cloth_type for s in iter_samples(data) if s.state is not None), None)
 
 
+def data_state_kind(data: str) -> str | None:
+    """``"hanging"`` when the first readable sample in ``data`` hangs, else ``"crumpled"``
+    (None: none is readable)."""
+    from graspsmith.cloth.evaluate.hanging import SETTING_HANGING, is_hanging
+    from graspsmith.cloth.evaluate.samples import iter_samples
+
+    return next((SETTING_HANGING if is_hanging(s.state, s.state_kind) else "crumpled"
+                 for s in iter_samples(data) if s.state is not None), None)
+
+
 def _run(args: argparse.Namespace) -> int:
     import sys
 
@@ -74,6 +84,8 @@ def _run(args: argparse.Namespace) -> int:
     context = {}
     if "cloth_type" in method_spec(args.method).context:
         context["cloth_type"] = data_cloth_type(args.data)
+    if "state_kind" in method_spec(args.method).context:
+        context["state_kind"] = data_state_kind(args.data)
     # a bad option, a missing or foreign model: one error line, before any trial
     method = method_from_args(args, **context)
     progress = None

@@ -54,7 +54,9 @@ def _run(args: argparse.Namespace) -> int:
     path = resolve_sample(args.sample)
     s = read_sample(path)
     ct = s.state.asset.cloth_type
-    context = {"cloth_type": ct} if "cloth_type" in method_spec(args.method).context else {}
+    kind = "hanging" if is_hanging(s.state, s.state_kind) else "crumpled"
+    context = {k: v for k, v in (("cloth_type", ct), ("state_kind", kind))
+               if k in method_spec(args.method).context}
     method = method_from_args(args, **context)
     obs = Observation(state=s.state, rng=np.random.default_rng(args.seed),
                       gripper=ParallelJawGripper(), point_cloud=s.point_cloud,

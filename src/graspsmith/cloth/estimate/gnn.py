@@ -21,7 +21,9 @@ closing along the predicted direction (``v`` of the Gram-Schmidt frame,
 
     format = "graspsmith.cloth_gnn", format_version = 1, graspsmith_version,
     cloth_type, input_mode ("mesh" | "pointcloud"), groups, n_features, model_cfg (GNNCfg fields),
-    graph_cfg (k_graph, max_nodes), train_cfg, history, state_dict
+    graph_cfg (k_graph, max_nodes), train_cfg, history, state_dict,
+    state_kind ("crumpled" | "hanging": the states it was trained on; absent in files made
+    before hanging models existed, which read as "crumpled")
 
 A file of another format or a newer version, or one used on another cloth type, raises
 :class:`~graspsmith.errors.ModelFileError` (one line).
@@ -51,6 +53,7 @@ from graspsmith.cloth.estimate.model_card import (
 )
 from graspsmith.cloth.estimate.pairing import ADJACENT_GEODESIC, ADJACENT_SIGMA, adjacent_pair
 from graspsmith.cloth.evaluate.grasp import SECOND_LAYER_DISTANCE
+from graspsmith.cloth.evaluate.samples import STATE_KINDS
 from graspsmith.errors import ConfigError, DependencyMissingError, ModelFileError, StoreError
 
 MODEL_FORMAT = "graspsmith.cloth_gnn"
@@ -125,6 +128,8 @@ class GNNEstimator:
         cloth_type, input_mode, groups: what it was trained for.
         graph_cfg: ``{"k_graph", "max_nodes"}`` of point-cloud graphs.
         meta: the model file's other entries (train_cfg, history, version).
+        state_kind: ``"crumpled"`` (cloth lying on the table) or ``"hanging"`` (held up by
+            one gripper): the states it was trained on.
     """
 
     network: Any
@@ -133,10 +138,11 @@ class GNNEstimator:
     groups: tuple[str, ...]
     graph_cfg: dict
     meta: dict
+    state_kind: str = "crumpled"
 
 
 def save_model(path: str | Path, network, cfg: GNNCfg, *, cloth_type: str, input_mode: str,
-               graph_cfg: dict, train_cfg: dict, history: list) -> Path:
+               graph_cfg: dict, train_cfg: dict, history: list, state_kind: str = "crumpled") -> Path:
     """Write a model file atomically (module docstring for the content)."""
     torch = _torch()
     from graspsmith import __version__
@@ -145,6 +151,8 @@ def save_model(path: str | Path, network, cfg: GNNCfg, *, cloth_type: str, input
 
     if input_mode not in INPUT_MODES:
         raise ConfigError(f"input_mode must be one of {INPUT_MODES}, got {input_mode!r}")
+    if state_kind not in STATE_KINDS:
+        raise ConfigError(f"state_kind must be one of {STATE_KINDS}, got {state_kind!r}")
     if cfg.n_features != N_FEATURES_BY_MODE[input_mode]:
         raise ConfigError(f"GNNCfg.n_features is {cfg.n_features}; {input_mode} graphs have "
                           f"{N_FEATURES_BY_MODE[input_mode]} node features")
@@ -154,7 +162,7 @@ def save_model(path: str | Path, network, cfg: GNNCfg, *, cloth_type: str, input
         "graspsmith_version": __version__, "cloth_type": cloth_type, "input_mode": input_mode,
         "groups": list(GROUPS[cloth_type]), "n_features": cfg.n_features,
         "model_cfg": asdict(cfg), "graph_cfg": dict(graph_cfg),
-        "train_cfg": dict(train_cfg), "history": list(history),
+        "train_cfg": dict(train_cfg), "history": list(history), "state_kind": state_kind,
         "state_dict": {k: v.detach().cpu() for k, v in network.state_dict().items()},
     }
     with atomic_path(path) as tmp:
@@ -204,6 +212,9 @@ def load_model(path: str | Path, cloth_type: str | None = None, *,
         raise ModelFileError(f"{path}: model was trained for cloth type {ct!r}, not {cloth_type!r}")
     if blob.get("input_mode") not in INPUT_MODES:
         raise ModelFileError(f"{path}: unknown input mode {blob.get('input_mode')!r}")
+    kind = blob.get("state_kind", "crumpled")
+    if kind not in STATE_KINDS:
+        raise ModelFileError(f"{path}: unknown state kind {kind!r} (one of {STATE_KINDS})")
     want = N_FEATURES_BY_MODE[blob["input_mode"]]
     if blob.get("n_features") != want:
         raise ModelFileError(f"{path}: model expects {blob.get('n_features')!r} node features, this "
@@ -220,7 +231,8 @@ def load_model(path: str | Path, cloth_type: str | None = None, *,
     net.eval()
     meta = {k: blob[k] for k in ("graspsmith_version", "train_cfg", "history", "model_cfg") if k in blob}
     return GNNEstimator(network=net, cloth_type=str(ct), input_mode=str(blob["input_mode"]),
-                        groups=tuple(blob["groups"]), graph_cfg=dict(blob["graph_cfg"]), meta=meta)
+                        groups=tuple(blob["groups"]), graph_cfg=dict(blob["graph_cfg"]), meta=meta,
+                        state_kind=str(kind))
 
 
 def _zero_subnormal(net) -> None:

@@ -40,6 +40,18 @@ cloth, as the oracle does) and, if that fails, straddling it (perpendicular); th
 * **score**: ``S`` of the vertex's cluster if feasible, else 0 (in [0, 1]).
 * **direction**: the accepted closing axis (unit, horizontal; its sign is meaningless),
   with ``direction_mask`` True only for feasible vertices.
+
+**Hanging labels** (:func:`hanging_vertex_labels`; a cloth held up by one gripper, the
+competition's second grasp, :mod:`~graspsmith.cloth.evaluate.hanging`). The grasp tried is
+the kind the ``gnn`` method executes there, built from the mesh vertices near the vertex:
+into the sheet from its edge, the jaws closing across it
+(:func:`~graspsmith.cloth.evaluate.hanging.edge_pose`: the first of its candidates that
+clears the table; along the camera ray inside the cloth). A key-cluster vertex is *feasible* when it lies at least
+``min_separation`` from the held vertex, its cluster does not hold the held vertex, and the
+grasp checker accepts that grasp. The score is a cluster's **rest-shape distance** from the
+held vertex over the largest such distance among the free clusters (in (0, 1]): the far
+corners are the ones that spread the cloth when both arms pull, as the hanging oracle
+ranks them. Groups are then set from feasibility and this score with the thresholds above.
 """
 
 from __future__ import annotations
@@ -263,5 +275,62 @@ def vertex_labels(state, scores: dict[str, float] | None = None, gripper=None,
     return VertexLabels(group=group, score=score, direction=direction, direction_mask=mask)
 
 
+def hanging_vertex_labels(state, camera_position: npt.ArrayLike, gripper=None, table_z: float = 0.0,
+                          grasp_depth: float = 0.003, min_separation: float = 0.2) -> VertexLabels:
+    """Per-vertex labels of a hanging state (module docstring, "Hanging labels").
+
+    Args:
+        state: :class:`~graspsmith.cloth.types.ClothState` with key clusters and
+            ``info["held_vertex"]``.
+        camera_position: (3,) camera centre, world frame [m].
+        gripper: the evaluator's gripper (default :class:`ParallelJawGripper`).
+        table_z: table height [m].
+        grasp_depth: fingertips this far beyond the vertex [m].
+        min_separation: feasible vertices lie at least this far from the held vertex [m].
+    Raises:
+        ConfigError: no valid held vertex, or a cloth type without groups.
+    """
+    from graspsmith.cloth.evaluate.grasp import check_grasp
+    from graspsmith.cloth.evaluate.gripper import ParallelJawGripper
+    from graspsmith.cloth.evaluate.hanging import edge_pose, held_vertex
+
+    asset = state.asset
+    if asset.cloth_type not in GROUPS:
+        raise ConfigError(f"no graspable groups for cloth type {asset.cloth_type!r}")
+    g = gripper if gripper is not None else ParallelJawGripper()
+    h = held_vertex(state)
+    cam = np.asarray(camera_position, np.float64).reshape(3)
+    v = np.asarray(state.vertices, np.float64)
+    rest = np.asarray(asset.rest_vertices, np.float64)
+    free = {n: np.asarray(ids, np.int64) for n, ids in asset.clusters.items() if h not in set(np.asarray(ids).tolist())}
+    dist = {n: float(np.linalg.norm(rest[ids].mean(axis=0) - rest[h])) for n, ids in free.items()}
+    far = max(dist.values(), default=0.0)
+    nv = len(v)
+    tshirt = asset.cloth_type == "tshirt"
+    infeasible = 4 if tshirt else 3
+    group = np.zeros(nv, np.int64)
+    score = np.zeros(nv, np.float32)
+    direction = np.zeros((nv, 3), np.float32)
+    mask = np.zeros(nv, bool)
+    for ids in asset.clusters.values():
+        group[np.asarray(ids, np.int64)] = infeasible
+    for name, ids in free.items():
+        s = dist[name] / far if far > 0 else 0.0
+        for vid in ids.tolist():
+            if np.linalg.norm(v[vid] - v[h]) < min_separation:
+                continue
+            pose = edge_pose(v, v[vid], grasp_depth, cam, g, table_z)
+            if pose is None or not check_grasp(state, pose, g, table_z).success:
+                continue
+            if tshirt:
+                group[vid] = 1 if s >= 2 / 3 else (2 if s >= 1 / 3 else 3)
+            else:
+                group[vid] = 1 if s >= 2 / 3 else 2
+            score[vid] = s
+            direction[vid] = pose.closing
+            mask[vid] = True
+    return VertexLabels(group=group, score=score, direction=direction, direction_mask=mask)
+
+
 __all__ = ["FEASIBLE_GROUPS", "GROUPS", "INPUT_MODES", "N_FEATURES", "N_FEATURES_BY_MODE", "NodeGraph", "VertexLabels", "cloud_graph",
-           "mesh_graph", "vertex_labels"]
+           "hanging_vertex_labels", "mesh_graph", "vertex_labels"]

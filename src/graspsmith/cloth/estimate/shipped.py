@@ -4,6 +4,8 @@ Files (``graspsmith/cloth/models/``)::
 
     <cloth_type>_<input_mode>.pt          the model (:func:`~.gnn.save_model`)
     <cloth_type>_<input_mode>.card.json   its card (:data:`~.model_card.CARD_FORMAT`)
+    <cloth_type>_hanging_<input_mode>.pt  a model trained on hanging cloth (the second grasp
+                                          of the competition setting), with its card
 
 A card holds: the model file name and its SHA-256 and size, the cloth type and input mode,
 the model format version, the graspsmith version that trained it, the commands that made
@@ -11,7 +13,8 @@ the data and the model, the data's batch seed, fingerprint and sample count, the
 best epoch and validation loss, and the held-out results (or null with the reason). ``cloth
 evaluate --method gnn`` / ``cloth predict --method gnn`` without ``--model`` use
 :func:`shipped_model` for the sample's cloth type and ``--input`` (default: the camera's
-point cloud).
+point cloud); on hanging samples they use the hanging model of that cloth type and input
+where one ships (:func:`hanging_or_table_model`), else the table's.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ from graspsmith.cloth.estimate.model_card import (
     check_card,
     read_card,
 )
+from graspsmith.cloth.evaluate.samples import STATE_KINDS
 from graspsmith.errors import ModelFileError
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
@@ -35,30 +39,41 @@ MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 DEFAULT_INPUT = "pointcloud"
 
 
-def shipped_name(cloth_type: str, input_mode: str) -> str:
-    """``<cloth_type>_<input_mode>`` (file stem of a shipped model)."""
-    return f"{cloth_type}_{input_mode}"
+def shipped_name(cloth_type: str, input_mode: str, state_kind: str = "crumpled") -> str:
+    """``<cloth_type>_<input_mode>``, or ``<cloth_type>_hanging_<input_mode>`` for a model
+    trained on hanging cloth (file stem of a shipped model)."""
+    if state_kind not in STATE_KINDS:
+        raise ModelFileError(f"state kind {state_kind!r} is not one of {STATE_KINDS}")
+    return f"{cloth_type}_hanging_{input_mode}" if state_kind == "hanging" else f"{cloth_type}_{input_mode}"
 
 
 #: ``cloth train --class-weight-power`` of a shipped model's recipe, where it is not 1
-#: (``(cloth_type, input_mode)``; ``docs/results.md``, "Full-size T-shirt models" and
-#: "Full-size towel models").
-RECIPE_CLASS_WEIGHT_POWER: dict[tuple[str, str], float] = {
-    ("towel", "pointcloud"): 0.5,
-    ("towel_large", "pointcloud"): 0.5,
-    ("tshirt", "mesh"): 0.5,
-    ("tshirt", "pointcloud"): 0.5,
+#: (``(cloth_type, input_mode, state_kind)``; ``docs/results.md``, "Full-size T-shirt
+#: models", "Full-size towel models" and "Hanging cloth").
+RECIPE_CLASS_WEIGHT_POWER: dict[tuple[str, str, str], float] = {
+    ("towel", "pointcloud", "crumpled"): 0.5,
+    ("towel_large", "pointcloud", "crumpled"): 0.5,
+    ("tshirt", "mesh", "crumpled"): 0.5,
+    ("tshirt", "pointcloud", "crumpled"): 0.5,
+    ("towel", "pointcloud", "hanging"): 0.5,
+    ("tshirt", "pointcloud", "hanging"): 0.5,
 }
+#: The data of a recipe: ``cloth simulate`` arguments per state kind (hanging models are
+#: trained on a batch of their own).
+RECIPE_DATA: dict[str, str] = {"crumpled": "--num 520 --seed 200",
+                               "hanging": "--state hanging --num 400 --seed 300"}
 
 
-def make_command(cloth_type: str, input_mode: str) -> str:
+def make_command(cloth_type: str, input_mode: str, state_kind: str = "crumpled") -> str:
     """The commands that make a model of this kind (the recipe of the shipped ones)."""
     epochs = 80 if input_mode == "mesh" else 50
-    power = RECIPE_CLASS_WEIGHT_POWER.get((cloth_type, input_mode))
+    power = RECIPE_CLASS_WEIGHT_POWER.get((cloth_type, input_mode, state_kind))
     cw = f" --class-weight-power {power}" if power is not None else ""
-    return (f"graspsmith cloth simulate --cloth {cloth_type} --num 520 --seed 200 --out "
-            f"data_{cloth_type} && graspsmith cloth train --data data_{cloth_type} --input "
-            f"{input_mode} --epochs {epochs}{cw} --val-fraction 0.1 --out models_{cloth_type}_{input_mode}")
+    name = shipped_name(cloth_type, input_mode, state_kind)
+    data = f"data_{cloth_type}" if state_kind == "crumpled" else f"data_{cloth_type}_{state_kind}"
+    return (f"graspsmith cloth simulate --cloth {cloth_type} {RECIPE_DATA[state_kind]} --out "
+            f"{data} && graspsmith cloth train --data {data} --input "
+            f"{input_mode} --epochs {epochs}{cw} --val-fraction 0.1 --out models_{name}")
 
 
 def data_fingerprint(data: str | Path, files: list | None = None) -> dict:
@@ -98,7 +113,7 @@ def write_card(model: str | Path, train_dir: str | Path, data: str | Path, *,
     card = {
         "card_format": CARD_FORMAT, "card_version": CARD_VERSION,
         "model_file": p.name, "sha256": sha256_file(p), "bytes": p.stat().st_size,
-        "cloth_type": est.cloth_type, "input_mode": est.input_mode,
+        "cloth_type": est.cloth_type, "input_mode": est.input_mode, "state_kind": est.state_kind,
         "format_version": est.meta.get("format_version", MODEL_FORMAT_VERSION),
         "graspsmith_version": est.meta.get("graspsmith_version", __version__),
         "data_command": data_command, "train_command": train_command,
@@ -115,8 +130,8 @@ def write_card(model: str | Path, train_dir: str | Path, data: str | Path, *,
 
 
 def shipped_model(cloth_type: str, input_mode: str = DEFAULT_INPUT,
-                  models_dir: str | Path | None = None) -> Path:
-    """The shipped model for a cloth type and input, checked against its card.
+                  models_dir: str | Path | None = None, state_kind: str = "crumpled") -> Path:
+    """The shipped model for a cloth type, input and state kind, checked against its card.
 
     Raises:
         ModelFileError: none is shipped for them (the message names the command that makes
@@ -125,18 +140,33 @@ def shipped_model(cloth_type: str, input_mode: str = DEFAULT_INPUT,
     if input_mode not in INPUT_MODES:
         raise ModelFileError(f"input {input_mode!r} is not one of {INPUT_MODES}")
     d = Path(models_dir) if models_dir is not None else MODELS_DIR
-    p = d / f"{shipped_name(cloth_type, input_mode)}.pt"
+    name = shipped_name(cloth_type, input_mode, state_kind)
+    p = d / f"{name}.pt"
+    what = f"{input_mode} model for {state_kind} cloth" if state_kind == "hanging" else f"{input_mode} model"
     if not p.is_file():
         have = ", ".join(sorted(x.stem for x in d.glob("*.pt"))) or "none"
-        raise ModelFileError(f"no shipped {input_mode} model for cloth type {cloth_type!r} "
-                             f"(shipped: {have}); make one with `{make_command(cloth_type, input_mode)}` "
-                             f"and pass --model models_{cloth_type}_{input_mode}/model.pt")
+        raise ModelFileError(f"no shipped {what} for cloth type {cloth_type!r} "
+                             f"(shipped: {have}); make one with "
+                             f"`{make_command(cloth_type, input_mode, state_kind)}` "
+                             f"and pass --model models_{name}/model.pt")
     card = read_card(p)
-    if card.get("cloth_type") != cloth_type or card.get("input_mode") != input_mode:
-        raise ModelFileError(f"{card_path(p)}: card is for {card.get('cloth_type')!r} / "
-                             f"{card.get('input_mode')!r}, not {cloth_type!r} / {input_mode!r}")
+    got = (card.get("cloth_type"), card.get("input_mode"), card.get("state_kind", "crumpled"))
+    if got != (cloth_type, input_mode, state_kind):
+        raise ModelFileError(f"{card_path(p)}: card is for {' / '.join(map(repr, got))}, not "
+                             f"{cloth_type!r} / {input_mode!r} / {state_kind!r}")
     check_card(p, card)
     return p
+
+
+def hanging_or_table_model(cloth_type: str, input_mode: str = DEFAULT_INPUT,
+                           models_dir: str | Path | None = None) -> Path:
+    """The shipped model for the second grasp on a hanging cloth: the hanging model of this
+    cloth type and input where one ships, else the table model (trained on cloth lying on
+    the table; ``docs/results.md``, "Hanging cloth", measures both)."""
+    d = Path(models_dir) if models_dir is not None else MODELS_DIR
+    if (d / f"{shipped_name(cloth_type, input_mode, 'hanging')}.pt").is_file():
+        return shipped_model(cloth_type, input_mode, models_dir, state_kind="hanging")
+    return shipped_model(cloth_type, input_mode, models_dir)
 
 
 __all__ = [
@@ -147,7 +177,9 @@ __all__ = [
     "card_path",
     "check_card",
     "data_fingerprint",
+    "hanging_or_table_model",
     "RECIPE_CLASS_WEIGHT_POWER",
+    "RECIPE_DATA",
     "make_command",
     "read_card",
     "shipped_model",

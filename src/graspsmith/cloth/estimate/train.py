@@ -1,8 +1,10 @@
 """Training the GNN estimator on simulated samples (``graspsmith cloth train``).
 
-Data: the ``sample_*.h5`` files of ``cloth simulate`` (crumpled states of one cloth type).
-Each becomes one graph (:mod:`~graspsmith.cloth.estimate.graph`, the configured input mode)
-with per-node labels; a sample that gives no graph (e.g. the camera saw none of the cloth) is
+Data: the ``sample_*.h5`` files of ``cloth simulate`` of one cloth type and one state kind:
+crumpled states on the table, or hanging ones (``--state hanging``: the competition's second
+grasp, labelled by :func:`~graspsmith.cloth.estimate.graph.hanging_vertex_labels`; the model
+records the state kind it was trained on). Each becomes one graph
+(:mod:`~graspsmith.cloth.estimate.graph`, the configured input mode) with per-node labels; a sample that gives no graph (e.g. the camera saw none of the cloth) is
 skipped and listed in ``train.json``. With no separate validation directory a seeded ``val_fraction`` of
 the files is held out; the split is recorded.
 
@@ -132,19 +134,36 @@ class TrainResult:
     train_seconds: float
 
 
+def sample_state_kind(sample) -> str:
+    """``"hanging"`` or ``"crumpled"``: the sample's ``state_kind``, else its state's
+    ``info["state"]`` (as the evaluator reads it)."""
+    from graspsmith.cloth.evaluate.hanging import SETTING_HANGING, is_hanging
+
+    return SETTING_HANGING if is_hanging(sample.state, getattr(sample, "state_kind", "") or "") else "crumpled"
+
+
 def sample_to_graph(path: Path, cfg: TrainCfg, sample=None):
     """One sample file -> (torch_geometric ``Data`` with x, edge_index, y_group, y_score,
-    y_dir, y_mask; cloth type)."""
+    y_dir, y_mask; cloth type; state kind, ``"crumpled"`` or ``"hanging"``)."""
     import torch
     from torch_geometric.data import Data
 
-    from graspsmith.cloth.estimate.graph import cloud_graph, mesh_graph, vertex_labels
+    from graspsmith.cloth.estimate.graph import (
+        cloud_graph,
+        hanging_vertex_labels,
+        mesh_graph,
+        vertex_labels,
+    )
     from graspsmith.cloth.sample_format import read_sample
 
     s = sample if sample is not None else read_sample(path)
     st = s.state
-    sc = s.scores.get("up", {}).get("score") if s.scores else None
-    lab = vertex_labels(st, scores=sc)
+    kind = sample_state_kind(s)
+    if kind == "hanging":
+        lab = hanging_vertex_labels(st, camera_position=s.point_cloud.camera.position)
+    else:
+        sc = s.scores.get("up", {}).get("score") if s.scores else None
+        lab = vertex_labels(st, scores=sc)
     if cfg.input_mode == "mesh":
         g = mesh_graph(st.vertices, st.asset.faces)
     else:
@@ -155,7 +174,7 @@ def sample_to_graph(path: Path, cfg: TrainCfg, sample=None):
     data = Data(x=torch.from_numpy(g.features), edge_index=torch.from_numpy(g.edge_index),
                 y_group=torch.from_numpy(lab.group[vid]), y_score=torch.from_numpy(lab.score[vid]),
                 y_dir=torch.from_numpy(lab.direction[vid]), y_mask=torch.from_numpy(lab.direction_mask[vid]))
-    return data, st.asset.cloth_type
+    return data, st.asset.cloth_type, kind
 
 
 def _files(d: str | Path) -> list[Path]:
@@ -247,18 +266,19 @@ def _split(data: str | Path, val: str | Path | None, cfg: TrainCfg,
 
 
 def _graphs(items: list, cfg: TrainCfg, skipped: list[dict]) -> tuple[list, set]:
-    """The labelled graphs of ``items`` and their cloth types; a sample that gives no graph
-    (e.g. the camera saw none of the cloth) is appended to ``skipped``."""
+    """The labelled graphs of ``items`` and their ``(cloth type, state kind)`` pairs; a
+    sample that gives no graph (e.g. the camera saw none of the cloth) is appended to
+    ``skipped``."""
     graphs, types = [], set()
     for p, s in items:
         try:
-            d, ct = sample_to_graph(p, cfg, s)
+            d, ct, kind = sample_to_graph(p, cfg, s)
         except (EstimateInputError, ShapeError, NonFiniteError) as exc:
             log.warning("sample %s skipped: %s", p, exc)
             skipped.append({"sample": str(p), "reason": f"{type(exc).__name__}: {exc}"})
             continue
         graphs.append(d)
-        types.add(ct)
+        types.add((ct, kind))
     return graphs, types
 
 
@@ -358,7 +378,7 @@ def train(data: str | Path, out: str | Path, cfg: TrainCfg, val: str | Path | No
         samples: in-memory ``(train, val)`` lists of :class:`ClothSample` instead of files
             (tests); ``data``/``val`` are then only recorded.
     Raises:
-        StoreError: no samples, mixed cloth types; ResumeConflictError: ``out`` holds a run
+        StoreError: no samples, mixed cloth types or state kinds; ResumeConflictError: ``out`` holds a run
             with another configuration or other input files.
     """
     import torch
@@ -382,9 +402,12 @@ def train(data: str | Path, out: str | Path, cfg: TrainCfg, val: str | Path | No
         raise StoreError(f"no usable training sample in {str(data)!r} ({len(skipped)} skipped; "
                          f"first: {skipped[0]['reason'] if skipped else '-'})")
     types = t_types | v_types
+    if len({ct for ct, _ in types}) != 1:
+        raise StoreError(f"training samples must be of one cloth type, got {sorted({ct for ct, _ in types})}")
     if len(types) != 1:
-        raise StoreError(f"training samples must be of one cloth type, got {sorted(types)}")
-    cloth_type = types.pop()
+        raise StoreError(f"training samples must be of one state kind (crumpled or hanging: one "
+                         f"model per setting), got {sorted(k for _, k in types)}")
+    cloth_type, state_kind = types.pop()
     data_seconds = time.perf_counter() - t_data
 
     n_groups = len(GROUPS[cloth_type])
@@ -422,12 +445,12 @@ def train(data: str | Path, out: str | Path, cfg: TrainCfg, val: str | Path | No
     if prog.best_state is not None:
         net.load_state_dict(prog.best_state)
     model = save_model(out_path / "model.pt", net, gcfg, cloth_type=cloth_type,
-                       input_mode=cfg.input_mode,
+                       input_mode=cfg.input_mode, state_kind=state_kind,
                        graph_cfg={"k_graph": cfg.k_graph, "max_nodes": cfg.max_nodes},
                        train_cfg=asdict(cfg), history=prog.history)
     atomic_write_json(out_path / "history.json", prog.history)
     atomic_write_json(out_path / "train.json", {
-        "config": asdict(cfg), "cloth_type": cloth_type, "data": str(data),
+        "config": asdict(cfg), "cloth_type": cloth_type, "state_kind": state_kind, "data": str(data),
         "val": None if val is None else str(val), "split": inputs,
         "n_train": len(tr), "n_val": len(va), "skipped": skipped, "best_epoch": prog.best_epoch,
         "best_val_loss": prog.best_val if va else None,
@@ -444,4 +467,4 @@ def train(data: str | Path, out: str | Path, cfg: TrainCfg, val: str | Path | No
 
 
 __all__ = ["DEFAULT_EPOCHS", "RUN_KIND", "TrainCfg", "TrainResult", "augment_graph", "class_weights",
-           "plot_history", "sample_to_graph", "train"]
+           "plot_history", "sample_state_kind", "sample_to_graph", "train"]

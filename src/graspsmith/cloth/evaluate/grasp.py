@@ -142,6 +142,15 @@ def _prefilter(tri_g: np.ndarray, box: Box) -> np.ndarray:
     return np.flatnonzero(np.all((lo <= box.hi) & (hi >= box.lo), axis=1))
 
 
+def clears_table(pose: GraspPose, gripper: ParallelJawGripper, table_z: float = 0.0) -> bool:
+    """Whether no finger or swept volume of ``gripper`` at ``pose`` reaches more than
+    ``gripper.table_tolerance`` below the table top ``table_z`` [m] (the first rule of
+    :func:`check_grasp`; it needs no cloth, so a method can apply it to its own choice)."""
+    vol = gripper_volumes(gripper)
+    corners = np.concatenate([b.corners() for b in (*vol.fingers, *vol.swept)])
+    return not bool((pose.to_world(corners)[:, 2] < table_z - gripper.table_tolerance).any())
+
+
 def check_grasp(state: ClothState, pose: GraspPose, gripper: ParallelJawGripper,
                 table_z: float = 0.0) -> GraspCheck:
     """Check one parallel-jaw grasp on a cloth state (module docstring for the rules).
@@ -161,8 +170,7 @@ def check_grasp(state: ClothState, pose: GraspPose, gripper: ParallelJawGripper,
     vol = gripper_volumes(gripper)
     empty = np.zeros(0, np.int64)
 
-    corners = np.concatenate([b.corners() for b in (*vol.fingers, *vol.swept)])
-    if (pose.to_world(corners)[:, 2] < table_z - gripper.table_tolerance).any():
+    if not clears_table(pose, gripper, table_z):
         return GraspCheck(False, empty, REASON_TABLE, empty)
 
     vg = pose.to_gripper(verts)  # (V, 3) gripper frame
@@ -210,6 +218,7 @@ __all__ = [
     "GraspCheck",
     "GripperVolumes",
     "check_grasp",
+    "clears_table",
     "gripper_volumes",
     "holds_one_layer",
     "triangles_intersect_box",

@@ -157,4 +157,17 @@ class GraspPose:
         return {"position": self.position.tolist(), "rotation": self.rotation.tolist()}
 
 
-__all__ = ["GraspPose", "ParallelJawGripper"]
+def camera_ray_pose(q: npt.ArrayLike, camera_position: npt.ArrayLike, depth: float) -> GraspPose:
+    """A grasp at ``q`` (3,) [m, world] approached along the camera ray (from
+    ``camera_position`` (3,) [m, world] through ``q``), jaws closing horizontally, the
+    fingertips ``depth`` [m] beyond ``q``."""
+    q = np.asarray(q, np.float64)
+    z = q - np.asarray(camera_position, np.float64)
+    z = z / np.linalg.norm(z)
+    x = np.cross([0.0, 0.0, 1.0], z)
+    if np.linalg.norm(x) < 1e-6:  # looking straight down
+        x = np.array([1.0, 0.0, 0.0])
+    return GraspPose.from_axes(q + depth * z, z, x)
+
+
+__all__ = ["GraspPose", "ParallelJawGripper", "camera_ray_pose"]

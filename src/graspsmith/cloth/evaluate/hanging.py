@@ -109,6 +109,60 @@ def held_grip(state: ClothState, gripper: ParallelJawGripper, depth: float = 0.0
     return HeldGrip(vertex=vid, pose=pose, captured=np.union1d(inside, [vid]).astype(np.int64))
 
 
+def edge_pose(points: np.ndarray, q: np.ndarray, depth: float = 0.003, camera_position=None,
+              gripper: ParallelJawGripper | None = None, table_z: float | None = None,
+              plane_radius: float = 0.1, inward_radius: float = 0.03) -> GraspPose | None:
+    """A grasp on the edge of a hanging sheet at ``q``, from what is seen near it alone.
+
+    The sheet's normal ``n`` is the horizontal direction in which ``points`` within
+    ``plane_radius`` of ``q`` spread least (:func:`least_spread_horizontal`). The gripper
+    approaches within the sheet, along the direction ``d`` from ``q`` to the centroid of the
+    points within ``inward_radius`` (into the cloth: at an edge or a corner that centroid
+    lies inside), with the jaws closing along ``n``, one finger on each side of the sheet, the
+    fingertips ``depth`` beyond ``q``. Candidates, in order: along ``d``; along its
+    horizontal part; along the camera ray (jaws closing horizontally,
+    :func:`~graspsmith.cloth.evaluate.gripper.camera_ray_pose`). The first two exist only
+    where ``q`` is on an edge (inside the cloth the centroid is ``q`` itself). With
+    ``gripper`` and ``table_z`` the first candidate that clears the table
+    (:func:`~graspsmith.cloth.evaluate.grasp.clears_table`) is returned, else the first.
+
+    Args:
+        points: (N, 3) float world frame [m]: the mesh vertices, or a depth camera's points.
+        q: (3,) the grasped point [m].
+        depth: [m].
+        camera_position: (3,) camera centre [m] or None.
+        gripper, table_z: the table test (both or neither).
+        plane_radius, inward_radius: [m].
+    Returns:
+        the pose, or None when there is no candidate (inside the cloth, no camera).
+    """
+    from graspsmith.cloth.evaluate.grasp import clears_table
+    from graspsmith.cloth.evaluate.gripper import camera_ray_pose
+
+    pts = np.asarray(points, np.float64).reshape(-1, 3)
+    q = np.asarray(q, np.float64).reshape(3)
+    dist = np.linalg.norm(pts - q, axis=1)
+    n = least_spread_horizontal(pts[dist <= plane_radius])
+    near = pts[(dist <= inward_radius) & (dist > 1e-9)]
+    d = near.mean(axis=0) - q if len(near) else np.zeros(3)
+    d -= (d @ n) * n  # within the sheet
+    cands = []
+    # the centroid of a full disc around an interior point is the point itself
+    if len(near) and np.linalg.norm(d) > 0.2 * inward_radius:
+        dh = d * np.array([1.0, 1.0, 0.0])
+        for a in (d, dh):
+            if np.linalg.norm(a) > 0.1 * np.linalg.norm(d):
+                a = a / np.linalg.norm(a)
+                cands.append(GraspPose.from_axes(q + depth * a, a, n))
+    if camera_position is not None and np.linalg.norm(q - np.asarray(camera_position, np.float64)) > 1e-6:
+        cands.append(camera_ray_pose(q, camera_position, depth))
+    if not cands:
+        return None
+    if gripper is not None and table_z is not None:
+        return next((c for c in cands if clears_table(c, gripper, table_z)), cands[0])
+    return cands[0]
+
+
 def propose_second(method, obs: Observation, held: HeldGrip) -> SecondGrasp:
     """Arm 1's grasp on a hanging cloth by ``method`` (module docstring, step 2).
 
@@ -131,6 +185,7 @@ def hanging_lift_height(lift_height: float, grip_positions: np.ndarray) -> float
 __all__ = [
     "HELD_LABEL",
     "REASON_SAME_CLOTH",
+    "edge_pose",
     "SETTING_HANGING",
     "SETTING_TABLE",
     "HeldGrip",

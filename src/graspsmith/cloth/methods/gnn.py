@@ -3,7 +3,8 @@ camera's point cloud or on the mesh, as the model was trained.
 
 Without a model file it uses the model shipped for the data's cloth type
 (:func:`~graspsmith.cloth.estimate.shipped.shipped_model`; ``input`` picks the camera's
-point cloud, the default, or the mesh). The model is loaded once, when the method is made,
+point cloud, the default, or the mesh); on hanging data, the model trained on hanging cloth
+where one ships for them (:func:`~graspsmith.cloth.estimate.shipped.hanging_or_table_model`). The model is loaded once, when the method is made,
 and refused there (one line) when it was trained for another cloth type or is of another
 format version. It never looks at the key clusters; with ``screen`` a mesh model consults
 the grasp checker on its input mesh, a point-cloud model the camera's free space. Settings
@@ -12,6 +13,7 @@ not given come from :data:`DEFAULTS` for the model's input.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -29,6 +31,7 @@ from graspsmith.cloth.methods.options import MIN_SEPARATION
 from graspsmith.cloth.methods.registry import MethodOption, register_method
 from graspsmith.errors import ConfigError
 
+log = logging.getLogger(__name__)
 INPUTS = ("pointcloud", "mesh")
 
 #: The settings of ``--method gnn`` that are not given, by the model's input. The camera
@@ -52,6 +55,9 @@ class GNNMethod:
             with ``model`` it must match the model's input if given.
         cloth_type: the data's cloth type (refuses a model for another one; picks the
             shipped model).
+        state_kind: ``"hanging"`` when the data hangs (picks the shipped hanging model;
+            recorded only then, so table reports keep their fingerprint); ``"crumpled"`` or
+            None: cloth on the table.
         min_separation: horizontal distance between the two grasps [m] (None: the
             model's input's :data:`DEFAULTS`).
         grasp_depth: fingertips this far below the grasped node [m].
@@ -76,6 +82,7 @@ class GNNMethod:
     model: str = ""
     input: str | None = None
     cloth_type: str | None = None
+    state_kind: str | None = field(default=None, metadata={OMIT_IF_NONE: True})
     min_separation: float | None = None
     grasp_depth: float = 0.003
     screen: bool | None = None
@@ -89,21 +96,33 @@ class GNNMethod:
 
     def __post_init__(self) -> None:
         from graspsmith.cloth.estimate.gnn import PAIR_RULES, load_model
-        from graspsmith.cloth.estimate.shipped import DEFAULT_INPUT, shipped_model
+        from graspsmith.cloth.estimate.shipped import (
+            DEFAULT_INPUT,
+            hanging_or_table_model,
+            shipped_model,
+        )
+        from graspsmith.cloth.evaluate.samples import STATE_KINDS
         from graspsmith.data.integrity import sha256_file
 
         if self.input is not None and self.input not in INPUTS:
             raise ConfigError(f"gnn input must be one of {INPUTS}, got {self.input!r}")
         if self.pair is not None and self.pair not in PAIR_RULES:
             raise ConfigError(f"gnn pair must be one of {PAIR_RULES}, got {self.pair!r}")
+        if self.state_kind is not None and self.state_kind not in STATE_KINDS:
+            raise ConfigError(f"gnn state_kind must be one of {STATE_KINDS}, got {self.state_kind!r}")
+        data_kind, hanging = self.state_kind, self.state_kind == "hanging"
+        object.__setattr__(self, "state_kind", "hanging" if hanging else None)
         model = self.model
         if not model:
             if self.cloth_type is None:
                 raise ConfigError("the gnn method needs a model file (--model) or the cloth "
                                   "type of the data, to pick the shipped model")
-            model = str(shipped_model(self.cloth_type, self.input or DEFAULT_INPUT))
+            pick = hanging_or_table_model if hanging else shipped_model
+            model = str(pick(self.cloth_type, self.input or DEFAULT_INPUT))
             object.__setattr__(self, "model", model)
         est = load_model(model, cloth_type=self.cloth_type)
+        if data_kind is not None and est.state_kind != data_kind:
+            log.warning("%s was trained on %s cloth, the data is %s", model, est.state_kind, data_kind)
         if self.input is not None and est.input_mode != self.input:
             raise ConfigError(f"{model}: a {est.input_mode} model, not --input {self.input}")
         self._resolve_defaults(DEFAULTS[est.input_mode])
@@ -148,13 +167,15 @@ class GNNMethod:
     def propose_second(self, obs: Observation, held: HeldGrip) -> SecondGrasp:
         """Arm 1's grasp on a hanging cloth: the node of highest graspability (the ranking of
         :func:`~graspsmith.cloth.estimate.gnn.predict_grasps`) at least ``min_separation``
-        [m] from the held vertex in 3-D (the farthest node if none is), approached along the
-        camera ray with the jaws closing horizontally, as ``random`` and ``oracle`` do. The
-        model was trained on cloth lying on the table, so a hanging cloth is outside what it
-        has seen; its inputs are built as for a table state, with the data's table height
-        (docs/results.md, "Hanging cloth")."""
+        [m] from the held vertex in 3-D (the farthest node if none is), grasped on the
+        sheet's edge from the model's own input near it
+        (:func:`~graspsmith.cloth.evaluate.hanging.edge_pose`: the camera's points, or the
+        mesh vertices for a mesh model). A model trained on hanging cloth learnt this choice
+        (:func:`~graspsmith.cloth.estimate.graph.hanging_vertex_labels`); a table model
+        has never seen a hanging cloth. Inputs are built as for a table state, with the
+        data's table height (docs/results.md, "Hanging cloth")."""
         from graspsmith.cloth.estimate.gnn import graph_for, graspability, run_network
-        from graspsmith.cloth.methods.random_grasp import camera_ray_pose
+        from graspsmith.cloth.evaluate.hanging import edge_pose
 
         est, sep = self.estimator, self.min_separation
         assert sep is not None  # resolved in __post_init__
@@ -166,7 +187,10 @@ class GNNMethod:
         dist = np.linalg.norm(g.positions - np.asarray(obs.state.vertices[held.vertex], np.float64), axis=1)
         far = np.flatnonzero(dist >= sep)
         i = int(far[np.argmax(gr[far])]) if len(far) else int(np.argmax(dist))
-        pose = camera_ray_pose(g.positions[i], np.asarray(pc.camera.position, np.float64), self.grasp_depth)
+        seen = np.asarray(pc.points if est.input_mode == "pointcloud" else obs.state.vertices, np.float64)
+        pose = edge_pose(seen, g.positions[i], self.grasp_depth, np.asarray(pc.camera.position, np.float64),
+                         obs.gripper, obs.table_z)
+        assert pose is not None  # the camera is never at a node
         label = est.groups[int(np.argmax(prob[i, 1:])) + 1]
         return SecondGrasp(pose=pose, target_vertex=int(g.vertex_ids[i]), label=label)
 
@@ -175,7 +199,8 @@ register_method(
     "gnn", GNNMethod, "a trained GraphSAGE model (default: the shipped camera model)",
     options=(
         MethodOption("--model", "model", str, "gnn: model file (cloth train --out DIR: "
-                     "DIR/model.pt); default: the model shipped for the data's cloth type"),
+                     "DIR/model.pt); default: the model shipped for the data's cloth type "
+                     "(hanging data: its hanging model where one ships)"),
         MethodOption("--input", "input", str, "gnn: which shipped model: the camera's point "
                      "cloud (default) or the mesh", choices=INPUTS),
         MethodOption("--screen", "screen", is_switch=True,
@@ -197,7 +222,7 @@ register_method(
                      "is not given, else every node called key"),
         MIN_SEPARATION,
     ),
-    context=("cloth_type",),
+    context=("cloth_type", "state_kind"),
 )
 
 __all__ = ["DEFAULTS", "INPUTS", "GNNMethod"]

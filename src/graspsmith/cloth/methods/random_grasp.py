@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from graspsmith.cloth.evaluate.gripper import GraspPose
+from graspsmith.cloth.evaluate.gripper import GraspPose, camera_ray_pose
 from graspsmith.cloth.methods.base import (
     GraspProposal,
     HeldGrip,
@@ -32,7 +32,6 @@ from graspsmith.errors import ConfigError
 from graspsmith.geometry.raycast import RayCaster
 
 _EPS = 1e-5
-_UP = np.array([0.0, 0.0, 1.0])
 
 
 def visible_vertices(vertices: np.ndarray, faces: np.ndarray, camera=None,
@@ -65,17 +64,6 @@ def visible_vertices(vertices: np.ndarray, faces: np.ndarray, camera=None,
     vis = np.ones(len(v), dtype=bool)
     vis[ray[blocking]] = False
     return vis
-
-
-def camera_ray_pose(q: np.ndarray, camera_position: np.ndarray, depth: float) -> GraspPose:
-    """A grasp at ``q`` (3,) [m] approached along the camera ray, jaws closing horizontally,
-    the fingertips ``depth`` [m] beyond ``q``."""
-    z = q - camera_position
-    z = z / np.linalg.norm(z)
-    x = np.cross(_UP, z)
-    if np.linalg.norm(x) < 1e-6:  # looking straight down
-        x = np.array([1.0, 0.0, 0.0])
-    return GraspPose.from_axes(q + depth * z, z, x)
 
 
 @dataclass(frozen=True)

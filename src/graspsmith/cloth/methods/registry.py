@@ -10,8 +10,8 @@ A method file ends with::
 each method's options as flags (help grouped per method), refuse an option given for
 another method (one line), and build the method by calling its factory with the options
 that were given (the rest keep the factory's defaults) plus the context values it asks for
-(``context=("cloth_type",)``: the cloth type of the data, for a method that picks a model
-per cloth type). A method registered from outside the package appears the same way.
+(``context=("cloth_type", "state_kind")``: the cloth type of the data and whether it
+hangs, for a method that picks a model per cloth type and setting). A method registered from outside the package appears the same way.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from typing import Any
 from graspsmith.errors import ConfigError
 
 #: Context values a factory may ask for (``MethodSpec.context``).
-CONTEXT_KEYS = ("cloth_type",)
+CONTEXT_KEYS = ("cloth_type", "state_kind")
 
 
 @dataclass(frozen=True)
