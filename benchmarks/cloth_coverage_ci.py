@@ -52,7 +52,12 @@ def intervals(cov: np.ndarray, boot: int = 10000, seed: int = 0) -> dict:
 
 def report_row(report: str | Path | list, first: int | None = None, boot: int = 10000) -> dict:
     """The numbers of one report, or of a list of reports pooled (module docstring)."""
-    from graspsmith.cloth.evaluate.metrics import _counted, sim_failed, sim_failure_reason
+    from graspsmith.cloth.evaluate.metrics import (
+        _counted,
+        attempted_arms,
+        sim_failed,
+        sim_failure_reason,
+    )
     from graspsmith.cloth.evaluate.records import TrialRecord
 
     parts = [Path(r) for r in (report if isinstance(report, list) else [report])]
@@ -68,7 +73,8 @@ def report_row(report: str | Path | list, first: int | None = None, boot: int = 
         ids = sorted({r.sample_id for r in recs})[:first]
         recs = [r for r in recs if r.sample_id in set(ids)]
     ok = _counted(recs)
-    arms = [bool(s) for r in ok for s in r.grasp_success]
+    # the attempted arms: both on the table, arm 1 only on a hanging cloth (arm 0 holds it)
+    arms = [bool(s) for r in ok for s in attempted_arms(r, r.grasp_success)]
     both = [all(r.grasp_success) for r in ok if r.grasp_success]
     cov = np.asarray([r.coverage for r in ok], np.float64)
     failed: dict[str, int] = {}

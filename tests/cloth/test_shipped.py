@@ -29,6 +29,8 @@ from graspsmith.data.integrity import sha256_file  # noqa: E402
 from graspsmith.errors import ModelFileError  # noqa: E402
 
 SHIPPED = sorted(MODELS_DIR.glob("*.pt"))
+#: the models for cloth on the table (the hanging ones are picked for hanging samples only)
+TABLE = [p for p in SHIPPED if read_card(p).get("state_kind", "crumpled") == "crumpled"]
 
 
 def test_a_camera_and_a_mesh_model_are_shipped_for_every_cloth_type():
@@ -83,7 +85,7 @@ def _rest_sample(tmp_path, cloth_type="tshirt"):
                         seed=0, sample_index=0, scores=None)
 
 
-@pytest.mark.parametrize("model", SHIPPED, ids=[p.stem for p in SHIPPED])
+@pytest.mark.parametrize("model", TABLE, ids=[p.stem for p in TABLE])
 def test_gnn_without_model_picks_the_shipped_model_of_the_sample_cloth(tmp_path, model, capsys):
     """``cloth predict`` with no ``--model`` takes the model shipped for the sample's cloth
     type and ``--input``, and proposes two grasps on a vertex of that cloth."""
@@ -218,3 +220,23 @@ def test_gnn_defaults_per_input_and_key_nms(capsys):
     with pytest.raises(ConfigError, match="key_nms"):
         predict_grasps(est, state=s.state, point_cloud=s.point_cloud, key_nms=0.1)
     assert "key_nms" not in method_settings(GNNMethod(cloth_type="towel", input="mesh"))
+
+
+def test_on_hanging_cloth_the_shipped_hanging_model_gives_a_second_grasp_that_holds(tmp_path, capsys):
+    from graspsmith.cloth.evaluate.grasp import check_grasp
+    from graspsmith.cloth.evaluate.gripper import GraspPose, ParallelJawGripper
+
+    png = tmp_path / "second.png"
+    assert cli_main(["cloth", "predict", "--sample", "towel_hanging", "--draw", str(png)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["setting"] == "hanging" and png.stat().st_size > 0
+    assert out["settings"]["model"] == str(MODELS_DIR / "towel_hanging_pointcloud.pt")
+    assert out["settings"]["state_kind"] == "hanging"
+    s = read_sample(BUNDLED_DIR / "towel_hanging.h5")
+    held, second = out["grasps"]
+    assert held["label"] == "held" and held["target_vertex"] == s.state.info["held_vertex"]
+    v = s.state.vertices
+    assert np.linalg.norm(v[second["target_vertex"]] - v[held["target_vertex"]]) >= 0.2
+    pose = GraspPose(position=np.asarray(second["position"]), rotation=np.asarray(second["rotation"]))
+    assert check_grasp(s.state, pose, ParallelJawGripper()).success  # this sample's grasp holds
+    assert load_model(MODELS_DIR / "towel_hanging_pointcloud.pt").state_kind == "hanging"

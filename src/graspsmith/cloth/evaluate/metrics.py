@@ -45,7 +45,7 @@ def _stats(values: Sequence[float], prefix: str) -> dict:
             f"{prefix}_max": float(a.max())}
 
 
-def _attempted(r, values: Sequence) -> list:
+def attempted_arms(r, values: Sequence) -> list:
     """The per-arm entries of the grasps a trial attempted (arm 1 only when hanging: arm 0
     holds the cloth from the start)."""
     return list(values[1:]) if getattr(r, "setting", "table") == "hanging" else list(values)
@@ -80,11 +80,11 @@ def _block(records: Sequence) -> dict:
     ok = _counted(records)
     failed = [r for r in records if sim_failed(r)]
     plain = [r for r in records if r.status == "ok"]
-    arms = [s for r in ok for s in _attempted(r, r.grasp_success)]
+    arms = [s for r in ok for s in attempted_arms(r, r.grasp_success)]
     both = [all(r.grasp_success) for r in ok if r.grasp_success]
-    tgt = [t for r in ok for t in _attempted(r, r.target_captured)]
+    tgt = [t for r in ok for t in attempted_arms(r, r.target_captured)]
     stretched = [r.coverage for r in ok if r.stretched]
-    reasons = Counter(x for r in ok for x in _attempted(r, r.grasp_reasons) if x)
+    reasons = Counter(x for r in ok for x in attempted_arms(r, r.grasp_reasons) if x)
     out = {
         "n_trials": len(ok),
         "n_records": len(records),
@@ -103,7 +103,7 @@ def _block(records: Sequence) -> dict:
     }
     out.update(_stats([r.coverage for r in ok], "coverage"))
     out["coverage_before_mean"] = _stats([r.coverage_before for r in ok], "c")["c_mean"]
-    arms_plain = [s for r in plain for s in _attempted(r, r.grasp_success)]
+    arms_plain = [s for r in plain for s in attempted_arms(r, r.grasp_success)]
     out["without_sim_failed"] = {
         "n_trials": len(plain),
         "grasp_success_rate": float(np.mean(arms_plain)) if arms_plain else None,
@@ -129,5 +129,5 @@ def compute_metrics(records: Sequence) -> dict:
     return out
 
 
-__all__ = ["REASON_SIM_EXPLODED", "REASON_SIM_FAILED", "compute_metrics", "sim_failed",
+__all__ = ["REASON_SIM_EXPLODED", "REASON_SIM_FAILED", "attempted_arms", "compute_metrics", "sim_failed",
            "sim_failure_reason"]
