@@ -59,9 +59,11 @@ RECIPE_CLASS_WEIGHT_POWER: dict[tuple[str, str, str], float] = {
     ("tshirt", "pointcloud", "hanging"): 0.5,
 }
 #: The data of a recipe: ``cloth simulate`` arguments per state kind (hanging models are
-#: trained on a batch of their own).
+#: trained on a batch of their own, of :data:`RECIPE_HANGING_NUM` states).
 RECIPE_DATA: dict[str, str] = {"crumpled": "--num 520 --seed 200",
-                               "hanging": "--state hanging --num 400 --seed 300"}
+                               "hanging": "--state hanging --num {num} --seed 300"}
+#: States in the hanging batch of a recipe, per cloth type (400 where not listed).
+RECIPE_HANGING_NUM: dict[str, int] = {"towel": 400, "tshirt": 300}
 
 
 def make_command(cloth_type: str, input_mode: str, state_kind: str = "crumpled") -> str:
@@ -71,7 +73,8 @@ def make_command(cloth_type: str, input_mode: str, state_kind: str = "crumpled")
     cw = f" --class-weight-power {power}" if power is not None else ""
     name = shipped_name(cloth_type, input_mode, state_kind)
     data = f"data_{cloth_type}" if state_kind == "crumpled" else f"data_{cloth_type}_{state_kind}"
-    return (f"graspsmith cloth simulate --cloth {cloth_type} {RECIPE_DATA[state_kind]} --out "
+    sim = RECIPE_DATA[state_kind].format(num=RECIPE_HANGING_NUM.get(cloth_type, 400))
+    return (f"graspsmith cloth simulate --cloth {cloth_type} {sim} --out "
             f"{data} && graspsmith cloth train --data {data} --input "
             f"{input_mode} --epochs {epochs}{cw} --val-fraction 0.1 --out models_{name}")
 
@@ -180,6 +183,7 @@ __all__ = [
     "hanging_or_table_model",
     "RECIPE_CLASS_WEIGHT_POWER",
     "RECIPE_DATA",
+    "RECIPE_HANGING_NUM",
     "make_command",
     "read_card",
     "shipped_model",
