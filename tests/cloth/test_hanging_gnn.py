@@ -147,3 +147,25 @@ def test_gnn_on_table_data_records_no_state_kind_and_without_a_hanging_model_use
     assert method_settings(mesh)["state_kind"] == "hanging"
     with pytest.raises(ConfigError, match="state_kind"):
         GNNMethod(cloth_type="towel", state_kind="folded")
+
+
+def test_held_key_takes_the_best_key_call_that_shares_an_edge_not_the_diagonal():
+    from graspsmith.cloth.methods.gnn import _partner_of_held
+
+    # nodes: 0 near the held corner, 1 an adjacent corner (0.7 m), 2 the diagonal (0.95 m),
+    # 3 a non-key node in reach with the highest graspability
+    prob = np.array([[0.1, 0.9, 0, 0], [0.2, 0.8, 0, 0], [0.05, 0.95, 0, 0], [0.9, 0.1, 0, 0]])
+    dist = np.array([0.05, 0.7, 0.95, 0.5])
+    gr = np.array([0.9, 0.5, 0.9, 0.99])
+    far = np.flatnonzero(dist >= 0.2)
+    assert _partner_of_held(prob, dist, far, gr, reach=0.85) == 1
+    assert _partner_of_held(prob, dist, far, gr, reach=0.6) is None  # only the diagonal is key
+
+
+def test_held_key_is_recorded_only_when_given():
+    pytest.importorskip("torch_geometric")
+    from graspsmith.cloth.methods import method_settings
+    from graspsmith.cloth.methods.gnn import GNNMethod
+
+    assert "held_key" not in method_settings(GNNMethod(cloth_type="towel", state_kind="hanging"))
+    assert method_settings(GNNMethod(cloth_type="towel", state_kind="hanging", held_key=True))["held_key"] is True

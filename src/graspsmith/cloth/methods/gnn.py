@@ -75,6 +75,11 @@ class GNNMethod:
             reports made before it existed keep their fingerprint.
         screen_top: nodes considered by screening and adjacent pairing (None: the model's
             input mode's :data:`~graspsmith.cloth.estimate.gnn.SCREEN_TOP`).
+        held_key: hanging cloth: arm 0 holds a key point (a towel corner, a T-shirt shoulder
+            or hem corner; so after a regrasp by the lowest point, ``cloth simulate --hold
+            lowest``). Arm 1 then takes the best key call within the upper end of
+            :data:`~graspsmith.cloth.estimate.pairing.ADJACENT_GEODESIC` of the held point
+            (:func:`_partner_of_held`), where there is one. None (not recorded) or False: off.
         model_sha256: the model file's SHA-256 (set on construction; recorded in the
             evaluation's ``run.json``, so a retrained model never resumes an old report).
     """
@@ -89,6 +94,7 @@ class GNNMethod:
     pair: str | None = None
     screen_top: int | None = None
     key_nms: float | None = field(default=None, metadata={OMIT_IF_NONE: True})
+    held_key: bool | None = field(default=None, metadata={OMIT_IF_NONE: True})
     no_screen: bool | None = field(default=None, metadata={OMIT_IF_NONE: True})
     name: str = field(default="gnn", init=False)
     model_sha256: str = field(default="", init=False)
@@ -175,6 +181,7 @@ class GNNMethod:
         has never seen a hanging cloth. Inputs are built as for a table state, with the
         data's table height (docs/results.md, "Hanging cloth")."""
         from graspsmith.cloth.estimate.gnn import graph_for, graspability, run_network
+        from graspsmith.cloth.estimate.pairing import ADJACENT_GEODESIC
         from graspsmith.cloth.evaluate.hanging import edge_pose
 
         est, sep = self.estimator, self.min_separation
@@ -187,12 +194,31 @@ class GNNMethod:
         dist = np.linalg.norm(g.positions - np.asarray(obs.state.vertices[held.vertex], np.float64), axis=1)
         far = np.flatnonzero(dist >= sep)
         i = int(far[np.argmax(gr[far])]) if len(far) else int(np.argmax(dist))
+        if self.held_key and est.cloth_type in ADJACENT_GEODESIC:
+            j = _partner_of_held(prob, dist, far, gr, ADJACENT_GEODESIC[est.cloth_type][1])
+            i = i if j is None else j
         seen = np.asarray(pc.points if est.input_mode == "pointcloud" else obs.state.vertices, np.float64)
         pose = edge_pose(seen, g.positions[i], self.grasp_depth, np.asarray(pc.camera.position, np.float64),
                          obs.gripper, obs.table_z)
         assert pose is not None  # the camera is never at a node
         label = est.groups[int(np.argmax(prob[i, 1:])) + 1]
         return SecondGrasp(pose=pose, target_vertex=int(g.vertex_ids[i]), label=label)
+
+
+def _partner_of_held(prob: np.ndarray, dist: np.ndarray, far: np.ndarray, gr: np.ndarray,
+                     reach: float) -> int | None:
+    """Arm 1's node when arm 0 holds a key point (``held_key``): the best of the far nodes
+    the model calls key (P(key) > 0.5) within ``reach`` [m] of the held point in a straight
+    line (a corner sharing an edge with the held one, the other shoulder or hem corner; the
+    diagonal lies beyond), or None if there is none.
+
+    Args:
+        prob: (N, G) group probabilities; dist: (N,) straight distance to the held point [m];
+        far: indices of the nodes at least ``min_separation`` away; gr: (N,) graspability.
+    """
+    key = 1.0 - prob[:, 0]
+    c = far[(key[far] > 0.5) & (dist[far] <= reach)]
+    return int(c[np.argmax(gr[c])]) if len(c) else None
 
 
 register_method(
@@ -220,6 +246,10 @@ register_method(
                      "key calls left by non-maximum suppression within this radius [m], at "
                      "most one per key cluster; default: 0.1 for a camera model when --pair "
                      "is not given, else every node called key"),
+        MethodOption("--held-key", "held_key", is_switch=True,
+                     help="gnn, hanging cloth: arm 0 holds a key point (a corner; e.g. after "
+                          "a regrasp by the lowest point): arm 1 takes a key call that shares "
+                          "an edge with it (straight distance within the adjacent band)"),
         MIN_SEPARATION,
     ),
     context=("cloth_type", "state_kind"),
