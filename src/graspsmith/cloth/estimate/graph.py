@@ -265,14 +265,20 @@ def vertex_labels(state, scores: dict[str, float] | None = None, gripper=None,
             if ok_dir is None:
                 group[vid] = 4 if tshirt else 3
                 continue
-            if tshirt:
-                group[vid] = 1 if s >= 2 / 3 else (2 if s >= 1 / 3 else 3)
-            else:
-                group[vid] = 1 if s >= 2 / 3 else 2
-            score[vid] = s
-            direction[vid] = ok_dir
-            mask[vid] = True
+            _set_feasible(group, score, direction, mask, vid, s, ok_dir, tshirt)
     return VertexLabels(group=group, score=score, direction=direction, direction_mask=mask)
+
+
+def _set_feasible(group, score, direction, mask, vid: int, s: float, closing, tshirt: bool) -> None:
+    """Label vertex ``vid`` feasible with score ``s`` and closing axis ``closing`` (its group
+    from ``s``: module docstring)."""
+    if tshirt:
+        group[vid] = 1 if s >= 2 / 3 else (2 if s >= 1 / 3 else 3)
+    else:
+        group[vid] = 1 if s >= 2 / 3 else 2
+    score[vid] = s
+    direction[vid] = closing
+    mask[vid] = True
 
 
 def hanging_vertex_labels(state, camera_position: npt.ArrayLike, gripper=None, table_z: float = 0.0,
@@ -322,13 +328,7 @@ def hanging_vertex_labels(state, camera_position: npt.ArrayLike, gripper=None, t
             pose = edge_pose(v, v[vid], grasp_depth, cam, g, table_z)
             if pose is None or not check_grasp(state, pose, g, table_z).success:
                 continue
-            if tshirt:
-                group[vid] = 1 if s >= 2 / 3 else (2 if s >= 1 / 3 else 3)
-            else:
-                group[vid] = 1 if s >= 2 / 3 else 2
-            score[vid] = s
-            direction[vid] = pose.closing
-            mask[vid] = True
+            _set_feasible(group, score, direction, mask, vid, s, pose.closing, tshirt)
     return VertexLabels(group=group, score=score, direction=direction, direction_mask=mask)
 
 
