@@ -169,3 +169,5 @@ def test_held_key_is_recorded_only_when_given():
 
     assert "held_key" not in method_settings(GNNMethod(cloth_type="towel", state_kind="hanging"))
     assert method_settings(GNNMethod(cloth_type="towel", state_kind="hanging", held_key=True))["held_key"] is True
+    with pytest.raises(ConfigError, match="--held-key is for hanging cloth"):
+        GNNMethod(cloth_type="towel", state_kind="crumpled", held_key=True)

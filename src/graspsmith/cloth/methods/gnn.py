@@ -4,11 +4,12 @@ camera's point cloud or on the mesh, as the model was trained.
 Without a model file it uses the model shipped for the data's cloth type
 (:func:`~graspsmith.cloth.estimate.shipped.shipped_model`; ``input`` picks the camera's
 point cloud, the default, or the mesh); on hanging data, the model trained on hanging cloth
-where one ships for them (:func:`~graspsmith.cloth.estimate.shipped.hanging_or_table_model`). The model is loaded once, when the method is made,
-and refused there (one line) when it was trained for another cloth type or is of another
-format version. It never looks at the key clusters; with ``screen`` a mesh model consults
-the grasp checker on its input mesh, a point-cloud model the camera's free space. Settings
-not given come from :data:`DEFAULTS` for the model's input.
+where one ships for them (:func:`~graspsmith.cloth.estimate.shipped.hanging_or_table_model`).
+The model is loaded once, when the method is made, and refused there (one line) when it
+was trained for another cloth type or is of another format version. It never looks at the
+key clusters; with ``screen`` a mesh model consults the grasp checker on its input mesh, a
+point-cloud model the camera's free space. Settings not given come from :data:`DEFAULTS`
+for the model's input.
 """
 
 from __future__ import annotations
@@ -117,6 +118,9 @@ class GNNMethod:
         if self.state_kind is not None and self.state_kind not in STATE_KINDS:
             raise ConfigError(f"gnn state_kind must be one of {STATE_KINDS}, got {self.state_kind!r}")
         data_kind, hanging = self.state_kind, self.state_kind == "hanging"
+        if self.held_key and data_kind == "crumpled":
+            raise ConfigError("--held-key is for hanging cloth (the second grasp); the data "
+                              "lies on the table")
         object.__setattr__(self, "state_kind", "hanging" if hanging else None)
         model = self.model
         if not model:
