@@ -39,7 +39,13 @@ def _run(args: argparse.Namespace) -> int:
     import torch
 
     from graspsmith.cloth.evaluate.gripper import ParallelJawGripper
-    from graspsmith.cloth.evaluate.hanging import HELD_LABEL, held_grip, is_hanging, propose_second
+    from graspsmith.cloth.evaluate.hanging import (
+        HELD_LABEL,
+        hanging_plane_normal,
+        held_grip,
+        is_hanging,
+        propose_second,
+    )
     from graspsmith.cloth.methods import (
         Observation,
         method_from_args,
@@ -82,8 +88,9 @@ def _run(args: argparse.Namespace) -> int:
     if est is not None:
         out["input_mode"] = est.input_mode
     if args.draw:
+        normal = hanging_plane_normal(s.point_cloud.points) if is_hanging(s.state, s.state_kind) else None
         draw_grasps(args.draw, s.point_cloud.points, poses, labels, heat=heat,
-                    title=f"{method.name} on {path.name}")
+                    title=f"{method.name} on {path.name}", plane_normal=normal)
         out["drawing"] = str(args.draw)
     print(json.dumps(out, indent=2), file=sys.stdout)
     return 0

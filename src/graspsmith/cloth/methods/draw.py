@@ -1,4 +1,5 @@
-"""Top view of what a method saw and the two grasps it proposed (``cloth predict --draw``)."""
+"""What a method saw and the two grasps it proposed (``cloth predict --draw``): seen from
+above for cloth on the table, along the sheet's normal for a hanging cloth."""
 
 from __future__ import annotations
 
@@ -8,9 +9,10 @@ import numpy as np
 
 
 def draw_grasps(path: str | Path, points: np.ndarray, poses, labels, heat=None,
-                title: str = "") -> Path:
-    """PNG, top view: the input points (grey, or coloured by the method's per-point values),
-    each grasp's centre and closing axis (the jaws' opening, 85 mm).
+                title: str = "", plane_normal: np.ndarray | None = None) -> Path:
+    """PNG: the input points (grey, or coloured by the method's per-point values), each
+    grasp's centre and closing axis (the jaws' opening, 85 mm), and in a side view its
+    approach (dashed, 5 cm).
 
     Args:
         path: output file.
@@ -20,6 +22,9 @@ def draw_grasps(path: str | Path, points: np.ndarray, poses, labels, heat=None,
         heat: optional ``(points (M, 3), values (M,))`` drawn instead of ``points``
             (:attr:`~graspsmith.cloth.methods.base.GraspProposal.heat`).
         title: figure title.
+        plane_normal: (3,) horizontal normal of a hanging cloth's plane
+            (:func:`~graspsmith.cloth.evaluate.hanging.hanging_plane_normal`): the view is
+            along it, with the horizontal in-plane axis and height as axes; None: from above.
     """
     import matplotlib
 
@@ -28,22 +33,31 @@ def draw_grasps(path: str | Path, points: np.ndarray, poses, labels, heat=None,
 
     from graspsmith.data.atomic import atomic_path
 
+    if plane_normal is None:
+        axes, names = np.eye(3)[:2], ("x [m]", "y [m]")
+    else:
+        n = np.asarray(plane_normal, np.float64) * np.array([1.0, 1.0, 0.0])
+        n = n / np.linalg.norm(n)
+        axes, names = np.stack([np.cross([0.0, 0.0, 1.0], n), [0.0, 0.0, 1.0]]), ("along the sheet [m]", "z [m]")
     fig, ax = plt.subplots(figsize=(5, 5), dpi=110)
     if heat is not None:
-        p, val = np.asarray(heat[0]), np.asarray(heat[1])
+        p, val = np.asarray(heat[0]) @ axes.T, np.asarray(heat[1])
         sc = ax.scatter(p[:, 0], p[:, 1], c=val, s=6, cmap="viridis")
         fig.colorbar(sc, ax=ax, label="graspability")
     else:
-        p = np.asarray(points)
+        p = np.asarray(points) @ axes.T
         ax.scatter(p[:, 0], p[:, 1], c="0.6", s=4)
     for k, pose in enumerate(poses):
-        c, x = pose.position, pose.closing * 0.0425
+        c, x = axes @ pose.position, axes @ (pose.closing * 0.0425)
         ax.plot([c[0] - x[0], c[0] + x[0]], [c[1] - x[1], c[1] + x[1]], "r-", lw=2)
+        if plane_normal is not None:  # the approach, towards the centre
+            a = axes @ (pose.approach * 0.05)
+            ax.plot([c[0] - a[0], c[0]], [c[1] - a[1], c[1]], "r--", lw=1)
         ax.plot(c[0], c[1], "ro")
         ax.annotate(f"arm {k}: {labels[k]}", (c[0], c[1]), color="r", fontsize=8)
     ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
+    ax.set_xlabel(names[0])
+    ax.set_ylabel(names[1])
     if title:
         ax.set_title(title, fontsize=9)
     fig.tight_layout()
