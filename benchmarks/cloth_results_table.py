@@ -37,6 +37,10 @@ def main() -> None:
         name = m["method"]
         if name == "pca":
             name = f"pca (threshold {mc.get('threshold')})"
+        elif name == "gnn" and recs and all(getattr(x, "setting", "table") == "hanging" for x in recs):
+            # the second grasp on a hanging cloth: the table settings (screen, pairing) do not apply
+            name = (f"gnn {mc.get('model', '')}, second grasp on hanging cloth"
+                    + (" + held key point" if mc.get("held_key") else ""))
         elif name == "gnn":
             name = (f"gnn {mc.get('model', '')}" + (" + screen" if mc.get("screen") else "")
                     + (" + adjacent pairing" if mc.get("pair") == "adjacent" else "")
